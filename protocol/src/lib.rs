@@ -1,0 +1,27 @@
+//! # pacc-protocol
+//!
+//! The contract between the PACC processes: typed ids, every Zenoh key expression, the messages
+//! that travel on them, their binary encoding, and the scenario file that every process reads.
+//! This crate opens no Zenoh session and does no I/O, so a hardware driver (or a test) can use it
+//! to speak the protocol without pulling the rest of the system in. `protocol/README.md` is the
+//! page a hardware driver needs.
+//!
+//! ## Layout
+//! - [`ids`]: [`WorldName`] and [`RobotId`], the typed ids keys are built from.
+//! - [`keys`]: the one place where key expressions are built and parsed.
+//! - [`codec`]: the versioned postcard envelope: [`encode`] / [`decode`] and [`DecodeError`].
+//! - [`messages`]: message structs, one module per direction.
+//! - [`robot`]: the robot and PACC-arm description (Aliengo-class numbers by default), shared by the
+//!   sim-server (to build the MuJoCo world) and the agent (its kinematic model).
+//! - [`scenario`]: the TOML scenario file, parsed with serde and validated field by field.
+#![warn(missing_docs)]
+
+pub mod codec;
+pub mod ids;
+pub mod keys;
+pub mod messages;
+pub mod robot;
+pub mod scenario;
+
+pub use codec::{decode, encode, DecodeError, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
+pub use ids::{IdError, RobotId, WorldName};

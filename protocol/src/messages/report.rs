@@ -1,0 +1,111 @@
+//! Recording-only traffic: agent telemetry and reports, sim ground truth and the sim's report.
+//! No controller subscribes to any of these.
+
+use crate::ids::RobotId;
+use crate::scenario::{Role, StepMode};
+use serde::{Deserialize, Serialize};
+
+/// What an agent's controller is doing at one tick (published every few ticks).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Telemetry {
+    /// The robot.
+    pub robot: RobotId,
+    /// Tick of the sensor frame the values were computed from.
+    pub tick: u64,
+    /// Simulated time.
+    pub sim_time_s: f64,
+    /// Name of the active controller ("stand", "crawl", ...).
+    pub controller: String,
+    /// The velocity command being tracked (vx, vy, yaw rate).
+    pub cmd_vel: [f64; 3],
+    /// Estimated base height.
+    pub base_height_m: f64,
+}
+
+/// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentReport {
+    /// The robot.
+    pub robot: RobotId,
+    /// Sensor frames answered.
+    pub ticks_answered: u64,
+    /// Messages refused (undecodable, invalid, or for another robot).
+    pub bad_messages: u64,
+    /// Ticks at which the agent had to wait past its timeout for a velocity command.
+    pub cmd_vel_timeouts: u64,
+}
+
+/// Simulator ground truth of one robot (published every few ticks, for recording).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GroundTruth {
+    /// The robot.
+    pub robot: RobotId,
+    /// Tick.
+    pub tick: u64,
+    /// Simulated time.
+    pub sim_time_s: f64,
+    /// Trunk position in the world.
+    pub base_pos_m: [f64; 3],
+    /// Trunk orientation (roll, pitch, yaw).
+    pub base_rpy_rad: [f64; 3],
+    /// Trunk linear velocity in the world.
+    pub base_lin_vel_m_s: [f64; 3],
+}
+
+/// Per-robot statistics the sim-server gathers from ground truth over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotStats {
+    /// The robot.
+    pub robot: RobotId,
+    /// Its role in the scenario.
+    pub role: Role,
+    /// Whether it fell (trunk below the fall height or tilted past the fall angle).
+    pub fell: bool,
+    /// Horizontal distance from start to end.
+    pub distance_m: f64,
+    /// Minimum trunk height over the run.
+    pub min_base_height_m: f64,
+    /// Mean trunk height over the run.
+    pub mean_base_height_m: f64,
+    /// Largest |roll|.
+    pub max_abs_roll_rad: f64,
+    /// Largest |pitch|.
+    pub max_abs_pitch_rad: f64,
+    /// Yaw change from start to end (unwrapped).
+    pub yaw_change_rad: f64,
+    /// Lateral drift: displacement along the start heading's left axis.
+    pub lateral_drift_m: f64,
+    /// Ticks stepped without this robot's command for that tick.
+    pub missed_ticks: u64,
+    /// Command messages from this robot's key the sim-server refused.
+    pub bad_messages: u64,
+    /// Ticks the robot spent in damping mode.
+    pub damped_ticks: u64,
+    /// The robot's final generalized position (base xyz, quaternion wxyz, 12 legs, 3 arm joints).
+    pub final_qpos: Vec<f64>,
+}
+
+/// The sim-server's end-of-run report, on `pacc/<world>/diag/report`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Whether the run reached its duration.
+    pub completed: bool,
+    /// Why it stopped early, if it did.
+    pub stop_reason: Option<String>,
+    /// Simulated time reached.
+    pub sim_time_s: f64,
+    /// Wall time of the stepping loop.
+    pub wall_time_s: f64,
+    /// Step mode.
+    pub step_mode: StepMode,
+    /// Control ticks stepped.
+    pub ticks: u64,
+    /// Physics steps taken.
+    pub physics_steps: u64,
+    /// Messages on keys the sim-server reads that it refused and could not attribute to a robot.
+    pub bad_messages_unattributed: u64,
+    /// Per-robot statistics.
+    pub robots: Vec<RobotStats>,
+}
