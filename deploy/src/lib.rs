@@ -1,1 +1,16 @@
+//! # pacc-deploy
+//!
+//! Plumbing shared by every PACC binary, and the `pacc` launcher.
+//!
+//! ## Layout
+//! - [`net`]: the Zenoh arguments every binary takes (`--zenoh-config`, `--mode`, `--connect`,
+//!   `--listen`, `--no-multicast`) and opening a session from them.
+//! - [`process`]: logging to stderr and a shutdown flag raised by Ctrl-C / SIGTERM.
+//! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
+//!   separate OS processes, records their reports and writes `metrics.json`.
+//! - [`metrics`]: the `metrics.json` document.
 
+pub mod launcher;
+pub mod metrics;
+pub mod net;
+pub mod process;

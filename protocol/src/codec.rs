@@ -39,7 +39,7 @@ pub enum DecodeError {
 
 /// Encodes `msg` with the version header.
 pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
-    let mut out = PROTOCOL_VERSION.to_le_bytes().to_vec();
+    let out = PROTOCOL_VERSION.to_le_bytes().to_vec();
     // Serializing our own structs into a Vec cannot fail (no maps with non-string keys, no
     // sequences of unknown length).
     match postcard::to_extend(msg, out) {

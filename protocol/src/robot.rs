@@ -22,7 +22,7 @@ pub fn leg_sign_x(leg: usize) -> f64 {
 
 /// Sign of a leg's hip offset along y (left +1, right −1).
 pub fn leg_sign_y(leg: usize) -> f64 {
-    if leg % 2 == 0 {
+    if leg & 1 == 0 {
         1.0
     } else {
         -1.0
@@ -186,7 +186,7 @@ impl RobotDescription {
             }
         }
         for (i, [lo, hi]) in self.joint_range_rad.iter().enumerate() {
-            if !(lo < hi) || !(lo..=hi).contains(&&self.home_q_rad[i]) {
+            if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less) || !(lo..=hi).contains(&&self.home_q_rad[i]) {
                 return Err((
                     format!("{prefix}.joint_range_rad[{i}]"),
                     format!("[{lo}, {hi}] (must be increasing and hold home_q_rad[{i}] = {})", self.home_q_rad[i]),
@@ -292,7 +292,7 @@ impl ArmDescription {
             }
         }
         for (i, [lo, hi]) in self.joint_range_rad.iter().enumerate() {
-            if !(lo < hi) {
+            if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less) {
                 return Err((format!("{prefix}.joint_range_rad[{i}]"), format!("[{lo}, {hi}] (must be increasing)")));
             }
         }

@@ -156,10 +156,11 @@ pub enum Payload {
 }
 
 /// The ground.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Terrain {
     /// Flat ground.
+    #[default]
     Flat,
     /// The pallet stair obstacle (paper Fig. 4).
     Stairs {
@@ -177,12 +178,6 @@ pub enum Terrain {
     },
     /// The paper's two-stage circuit: stairs, turn around, rocks.
     Circuit,
-}
-
-impl Default for Terrain {
-    fn default() -> Self {
-        Terrain::Flat
-    }
 }
 
 /// Who leads.

@@ -1,1 +1,18 @@
+//! # pacc-sim
+//!
+//! The shared simulator of a PACC run: composes the MuJoCo world of a scenario (robots, PACC
+//! arms, ground), publishes each robot's sensors on that robot's own key, applies the torques
+//! each agent sends back, and steps in lockstep (deterministic) or real time.
+//!
+//! ## Layout
+//! - [`names`]: MuJoCo element names of each robot, in one place.
+//! - [`mjcf`]: the scenario → MJCF text (pure; unit-tested without MuJoCo).
+//! - [`world`]: the compiled MuJoCo world: sensors, torques, stepping.
+//! - [`stats`]: per-robot ground-truth statistics (falls, heights, distance).
+//! - [`server`]: the Zenoh run loop (lockstep / real time) and the end-of-run report.
 
+pub mod mjcf;
+pub mod names;
+pub mod server;
+pub mod stats;
+pub mod world;

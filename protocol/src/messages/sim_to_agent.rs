@@ -5,6 +5,8 @@ use crate::ids::RobotId;
 use serde::{Deserialize, Serialize};
 
 /// What the sim-server sends on a robot's sensor key.
+// Not boxed: one frame per tick, moved once; a Box would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum SimToAgent {
     /// One control tick's sensor readings.

@@ -1,0 +1,178 @@
+//! `pacc-agent`: one robot's agent process. Subscribes only to its own robot's keys.
+use anyhow::{Context, Result};
+use clap::Parser;
+use pacc_agent::Agent;
+use pacc_deploy::net::ZenohArgs;
+use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
+use pacc_protocol::keys::{Keys, RobotChannel};
+use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::report::AgentReport;
+use pacc_protocol::messages::sim_to_agent::SimToAgent;
+use pacc_protocol::scenario::Scenario;
+use pacc_protocol::{decode, encode, RobotId, WorldName};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+/// Drives one robot of a scenario.
+#[derive(Parser, Debug)]
+#[command(name = "pacc-agent", version)]
+struct Cli {
+    /// The robot this agent drives.
+    #[arg(long)]
+    robot_id: u16,
+    /// Scenario file (TOML): robot model, role, controller settings.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// World name (key prefix); defaults to the scenario name.
+    #[arg(long)]
+    world: Option<String>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+enum Event {
+    Sim(SimToAgent),
+    Window(VelocityWindow),
+    Bad(String, String),
+}
+
+fn main() -> Result<()> {
+    init_logging();
+    let cli = Cli::parse();
+    let shutdown = Shutdown::install()?;
+    let scenario = Scenario::from_path(&cli.scenario)?;
+    let id = RobotId(cli.robot_id);
+    let mut agent = Agent::new(&scenario, id)?;
+    let world = WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?;
+    let keys = Keys::new(world);
+    let session = cli.zenoh.open()?;
+    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+
+    let (tx, rx) = mpsc::channel::<Event>();
+    let sensors_key = keys.robot(id, RobotChannel::Sensors);
+    let txs = tx.clone();
+    let k = sensors_key.clone();
+    let _sensors = session
+        .declare_subscriber(&sensors_key)
+        .callback(move |sample| {
+            let ev = match decode::<SimToAgent>(&sample.payload().to_bytes()) {
+                Err(e) => Event::Bad(k.clone(), e.to_string()),
+                Ok(SimToAgent::Sensors(f)) if f.robot != id => {
+                    Event::Bad(k.clone(), format!("frame of robot {} on robot {id}'s key", f.robot))
+                }
+                Ok(SimToAgent::Sensors(f)) => match f.validate() {
+                    Err(e) => Event::Bad(k.clone(), e),
+                    Ok(()) => Event::Sim(SimToAgent::Sensors(f)),
+                },
+                Ok(other) => Event::Sim(other),
+            };
+            let _ = txs.send(ev);
+        })
+        .wait()
+        .map_err(z)?;
+    let cmd_vel_key = keys.robot(id, RobotChannel::CmdVel);
+    let txv = tx.clone();
+    let k = cmd_vel_key.clone();
+    let _cmd_vel = session
+        .declare_subscriber(&cmd_vel_key)
+        .callback(move |sample| {
+            let ev = match decode::<VelocityWindow>(&sample.payload().to_bytes()) {
+                Err(e) => Event::Bad(k.clone(), e.to_string()),
+                Ok(w) => match w.validate() {
+                    Err(e) => Event::Bad(k.clone(), e),
+                    Ok(()) => Event::Window(w),
+                },
+            };
+            let _ = txv.send(ev);
+        })
+        .wait()
+        .map_err(z)?;
+    drop(tx);
+    let command_pub = session
+        .declare_publisher(keys.robot(id, RobotChannel::Command))
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(z)?;
+    let telemetry_pub = session
+        .declare_publisher(keys.robot(id, RobotChannel::Telemetry))
+        .wait()
+        .map_err(z)?;
+    // Declared last: the sim-server starts stepping once it sees this token, so the subscribers
+    // above are in place by then.
+    let _token = session
+        .liveliness()
+        .declare_token(keys.alive_agent(id))
+        .wait()
+        .map_err(z)?;
+    tracing::info!(robot = %id, role = ?agent.role(), "agent up on {sensors_key}");
+
+    let mut bad = BadMessages::default();
+    let mut answered = 0u64;
+    let mut cmd_vel_timeouts = 0u64;
+    let cmd_vel_wait = Duration::from_secs_f64(scenario.lockstep_timeout_s / 2.0);
+    let reason = loop {
+        if shutdown.requested() {
+            break "interrupted".to_string();
+        }
+        let ev = match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(ev) => ev,
+            Err(mpsc::RecvTimeoutError::Timeout) => continue,
+            Err(mpsc::RecvTimeoutError::Disconnected) => break "subscribers closed".to_string(),
+        };
+        match ev {
+            Event::Bad(key, why) => bad.record(&key, &why),
+            Event::Window(w) => agent.on_window(w),
+            Event::Sim(SimToAgent::Shutdown { reason }) => break reason,
+            Event::Sim(SimToAgent::Sensors(frame)) => {
+                // Lockstep leader: hold the answer until a velocity window covers this tick.
+                let deadline = Instant::now() + cmd_vel_wait;
+                let mut pending_shutdown = None;
+                while agent.needs_cmd_vel(frame.tick) && pending_shutdown.is_none() {
+                    let now = Instant::now();
+                    if now >= deadline {
+                        cmd_vel_timeouts += 1;
+                        tracing::warn!(tick = frame.tick, "no velocity command for this tick: standing still");
+                        break;
+                    }
+                    match rx.recv_timeout(deadline - now) {
+                        Ok(Event::Window(w)) => agent.on_window(w),
+                        Ok(Event::Bad(key, why)) => bad.record(&key, &why),
+                        Ok(Event::Sim(SimToAgent::Shutdown { reason })) => pending_shutdown = Some(reason),
+                        Ok(Event::Sim(SimToAgent::Sensors(newer))) => {
+                            tracing::warn!(tick = newer.tick, "sensor frame while waiting for a velocity command: dropped");
+                        }
+                        Err(_) => {}
+                    }
+                }
+                if let Some(reason) = pending_shutdown {
+                    break reason;
+                }
+                let (cmd, telemetry) = agent.step(&frame);
+                command_pub.put(encode(&cmd)).wait().map_err(z)?;
+                answered += 1;
+                if let Some(t) = telemetry {
+                    let _ = telemetry_pub.put(encode(&t)).wait();
+                }
+            }
+        }
+    };
+    let report = AgentReport {
+        robot: id,
+        ticks_answered: answered,
+        bad_messages: bad.count(),
+        cmd_vel_timeouts,
+    };
+    session
+        .put(keys.robot(id, RobotChannel::Report), encode(&report))
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(z)
+        .context("publishing the report")?;
+    tracing::info!(answered, bad = bad.count(), cmd_vel_timeouts, "agent stopping: {reason}");
+    std::thread::sleep(Duration::from_millis(200));
+    let _ = session.close().wait();
+    Ok(())
+}

@@ -1,0 +1,52 @@
+//! `pacc`: the PACC launcher.
+use clap::{Parser, Subcommand};
+use pacc_deploy::launcher::{run, RunArgs};
+use pacc_deploy::process::{init_logging, Shutdown};
+use std::process::ExitCode;
+
+/// Launch PACC runs.
+#[derive(Parser, Debug)]
+#[command(name = "pacc", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Run a scenario: sim-server, one agent per robot and the leader as separate processes.
+    Run(RunArgs),
+}
+
+fn main() -> ExitCode {
+    init_logging();
+    let cli = Cli::parse();
+    let shutdown = match Shutdown::install() {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    match cli.command {
+        Cmd::Run(args) => match run(&args, &shutdown) {
+            Ok(m) if m.completed => {
+                println!("{}: completed, metrics in {}", m.scenario, args.out.join("metrics.json").display());
+                ExitCode::SUCCESS
+            }
+            Ok(m) => {
+                eprintln!(
+                    "error: {} did not complete: {} (metrics in {})",
+                    m.scenario,
+                    m.stop_reason.unwrap_or_default(),
+                    args.out.join("metrics.json").display()
+                );
+                ExitCode::from(1)
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
+    }
+}

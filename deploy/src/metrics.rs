@@ -1,0 +1,139 @@
+//! The `metrics.json` document of a run, assembled by the launcher's recorder from the
+//! sim-server's report (ground truth) and each agent's report.
+
+use pacc_protocol::messages::report::{AgentReport, SimReport};
+use pacc_protocol::scenario::{Role, StepMode};
+use serde::{Deserialize, Serialize};
+
+/// One robot's line of `metrics.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotMetrics {
+    /// Robot id.
+    pub id: u16,
+    /// Role.
+    pub role: Role,
+    /// Fell (trunk below 0.18 m or tilted past 1 rad at any tick).
+    pub fell: bool,
+    /// Horizontal distance from start to end.
+    pub distance_m: f64,
+    /// Minimum trunk height.
+    pub min_base_height_m: f64,
+    /// Mean trunk height.
+    pub mean_base_height_m: f64,
+    /// Largest |roll|.
+    pub max_abs_roll_rad: f64,
+    /// Largest |pitch|.
+    pub max_abs_pitch_rad: f64,
+    /// Yaw change over the run.
+    pub yaw_change_rad: f64,
+    /// Sideways displacement relative to the start heading.
+    pub lateral_drift_m: f64,
+    /// Ticks stepped without this robot's command for the tick.
+    pub missed_ticks: u64,
+    /// Refused messages: the sim-server's count on this robot's command key plus the agent's own.
+    pub bad_messages: u64,
+    /// Ticks in damping mode.
+    pub damped_ticks: u64,
+    /// Sensor frames the agent answered (absent if its report never arrived).
+    pub ticks_answered: Option<u64>,
+    /// Ticks the agent waited past its timeout for a velocity command.
+    pub cmd_vel_timeouts: Option<u64>,
+    /// Final generalized position: base xyz, quaternion wxyz, 12 leg joints, 3 arm joints.
+    pub final_qpos: Vec<f64>,
+}
+
+/// A child process's outcome.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcessOutcome {
+    /// Process name (sim, agent-0, leader…).
+    pub name: String,
+    /// Exit code (None if killed by a signal).
+    pub exit_code: Option<i32>,
+    /// Its log file, relative to the output folder.
+    pub log: String,
+}
+
+/// The whole document.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Metrics {
+    /// Scenario name.
+    pub scenario: String,
+    /// World name used on Zenoh.
+    pub world: String,
+    /// Whether the run reached its duration with every process healthy.
+    pub completed: bool,
+    /// Why not, if not.
+    pub stop_reason: Option<String>,
+    /// Simulated time reached.
+    pub sim_time_s: f64,
+    /// Wall time of the sim-server's stepping loop.
+    pub wall_time_s: f64,
+    /// Lockstep or real time.
+    pub step_mode: StepMode,
+    /// Physics steps taken.
+    pub physics_steps: u64,
+    /// Closed-loop physics steps per wall second.
+    pub steps_per_s: f64,
+    /// Simulated seconds per wall second.
+    pub real_time_factor: f64,
+    /// Refused messages the sim-server could not attribute to a robot.
+    pub bad_messages_unattributed: u64,
+    /// Per robot.
+    pub robots: Vec<RobotMetrics>,
+    /// The child processes.
+    pub processes: Vec<ProcessOutcome>,
+}
+
+impl Metrics {
+    /// Assembles the document.
+    pub fn assemble(
+        world: &str,
+        sim: &SimReport,
+        agents: &[AgentReport],
+        processes: Vec<ProcessOutcome>,
+        launcher_problem: Option<String>,
+    ) -> Self {
+        let robots = sim
+            .robots
+            .iter()
+            .map(|r| {
+                let a = agents.iter().find(|a| a.robot == r.robot);
+                RobotMetrics {
+                    id: r.robot.0,
+                    role: r.role,
+                    fell: r.fell,
+                    distance_m: r.distance_m,
+                    min_base_height_m: r.min_base_height_m,
+                    mean_base_height_m: r.mean_base_height_m,
+                    max_abs_roll_rad: r.max_abs_roll_rad,
+                    max_abs_pitch_rad: r.max_abs_pitch_rad,
+                    yaw_change_rad: r.yaw_change_rad,
+                    lateral_drift_m: r.lateral_drift_m,
+                    missed_ticks: r.missed_ticks,
+                    bad_messages: r.bad_messages + a.map_or(0, |a| a.bad_messages),
+                    damped_ticks: r.damped_ticks,
+                    ticks_answered: a.map(|a| a.ticks_answered),
+                    cmd_vel_timeouts: a.map(|a| a.cmd_vel_timeouts),
+                    final_qpos: r.final_qpos.clone(),
+                }
+            })
+            .collect();
+        let stop_reason = launcher_problem.or_else(|| sim.stop_reason.clone());
+        let wall = sim.wall_time_s.max(1e-9);
+        Self {
+            scenario: sim.scenario.clone(),
+            world: world.to_string(),
+            completed: sim.completed && stop_reason.is_none(),
+            stop_reason,
+            sim_time_s: sim.sim_time_s,
+            wall_time_s: sim.wall_time_s,
+            step_mode: sim.step_mode,
+            physics_steps: sim.physics_steps,
+            steps_per_s: sim.physics_steps as f64 / wall,
+            real_time_factor: sim.sim_time_s / wall,
+            bad_messages_unattributed: sim.bad_messages_unattributed,
+            robots,
+            processes,
+        }
+    }
+}

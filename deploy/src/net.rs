@@ -1,0 +1,128 @@
+//! Zenoh arguments shared by every binary (flattened into each one's CLI) and session opening.
+
+use anyhow::{Context, Result};
+use std::path::PathBuf;
+use zenoh::Wait;
+
+/// How a process joins the Zenoh network. Without any flag: a peer with Zenoh's defaults.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ZenohArgs {
+    /// A Zenoh configuration file (JSON5); the flags below override it.
+    #[arg(long, value_name = "FILE")]
+    pub zenoh_config: Option<PathBuf>,
+    /// Session mode: peer, client or router.
+    #[arg(long, value_name = "MODE")]
+    pub mode: Option<String>,
+    /// Endpoints to connect to, e.g. tcp/10.0.0.1:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Endpoints to listen on, e.g. tcp/0.0.0.0:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// Turn multicast scouting off (use explicit endpoints only).
+    #[arg(long)]
+    pub no_multicast: bool,
+}
+
+impl ZenohArgs {
+    /// The arguments as command-line flags, to pass on to a child process.
+    pub fn to_flags(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(p) = &self.zenoh_config {
+            out.extend(["--zenoh-config".to_string(), p.display().to_string()]);
+        }
+        if let Some(m) = &self.mode {
+            out.extend(["--mode".to_string(), m.clone()]);
+        }
+        for c in &self.connect {
+            out.extend(["--connect".to_string(), c.clone()]);
+        }
+        for l in &self.listen {
+            out.extend(["--listen".to_string(), l.clone()]);
+        }
+        if self.no_multicast {
+            out.push("--no-multicast".to_string());
+        }
+        out
+    }
+
+    /// The Zenoh configuration these arguments describe.
+    pub fn config(&self) -> Result<zenoh::Config> {
+        let mut config = match &self.zenoh_config {
+            Some(path) => zenoh::Config::from_file(path)
+                .map_err(|e| anyhow::anyhow!("{e}"))
+                .with_context(|| format!("reading Zenoh config {}", path.display()))?,
+            None => zenoh::Config::default(),
+        };
+        let set = |config: &mut zenoh::Config, key: &str, value: String| -> Result<()> {
+            config
+                .insert_json5(key, &value)
+                .map_err(|e| anyhow::anyhow!("setting Zenoh config {key} = {value}: {e}"))
+        };
+        if let Some(mode) = &self.mode {
+            if !["peer", "client", "router"].contains(&mode.as_str()) {
+                anyhow::bail!("--mode {mode:?}: expected peer, client or router");
+            }
+            set(&mut config, "mode", format!("{mode:?}"))?;
+        }
+        if !self.connect.is_empty() {
+            set(&mut config, "connect/endpoints", json_list(&self.connect))?;
+        }
+        if !self.listen.is_empty() {
+            set(&mut config, "listen/endpoints", json_list(&self.listen))?;
+        }
+        if self.no_multicast {
+            set(&mut config, "scouting/multicast/enabled", "false".into())?;
+        }
+        Ok(config)
+    }
+
+    /// Opens a session (blocking).
+    pub fn open(&self) -> Result<zenoh::Session> {
+        let config = self.config()?;
+        zenoh::open(config)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("opening the Zenoh session: {e}"))
+    }
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flags_round_trip_through_clap() {
+        use clap::Parser;
+        #[derive(Parser)]
+        struct Cli {
+            #[command(flatten)]
+            z: ZenohArgs,
+        }
+        let args = ZenohArgs {
+            zenoh_config: None,
+            mode: Some("client".into()),
+            connect: vec!["tcp/127.0.0.1:7447".into()],
+            listen: vec![],
+            no_multicast: true,
+        };
+        let mut argv = vec!["x".to_string()];
+        argv.extend(args.to_flags());
+        let back = Cli::parse_from(argv).z;
+        assert_eq!(back.to_flags(), args.to_flags());
+        back.config().expect("valid config");
+    }
+
+    #[test]
+    fn bad_mode_is_refused() {
+        let args = ZenohArgs {
+            mode: Some("boss".into()),
+            ..Default::default()
+        };
+        assert!(args.config().unwrap_err().to_string().contains("boss"));
+    }
+}

@@ -1,0 +1,151 @@
+//! `pacc-leader`: publishes the operator's velocity commands as tick windows.
+use anyhow::{Context, Result};
+use clap::Parser;
+use pacc_deploy::net::ZenohArgs;
+use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
+use pacc_leader::script::Script;
+use pacc_leader::teleop::apply_keys;
+use pacc_protocol::keys::{Keys, RobotChannel};
+use pacc_protocol::messages::clock::{Clock, RunState};
+use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::scenario::{LeaderInput, LeaderKind, Pose2, Scenario};
+use pacc_protocol::{decode, encode, RobotId, WorldName};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::Duration;
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+/// Ticks ahead of the sim's clock that the leader covers with windows.
+const LOOKAHEAD_TICKS: u64 = 100;
+/// Teleop windows are short so that a key press takes effect quickly.
+const TELEOP_WINDOW_TICKS: u64 = 25;
+
+/// Operator commands for a PACC run.
+#[derive(Parser, Debug)]
+#[command(name = "pacc-leader", version)]
+struct Cli {
+    /// Scenario file (TOML): the leader section.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// World name (key prefix); defaults to the scenario name.
+    #[arg(long)]
+    world: Option<String>,
+    /// Drive from the terminal instead of the scenario's script.
+    #[arg(long)]
+    teleop: bool,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+enum Event {
+    Clock(Clock),
+    Keys(String),
+    Bad(String),
+}
+
+fn main() -> Result<()> {
+    init_logging();
+    let cli = Cli::parse();
+    let shutdown = Shutdown::install()?;
+    let scenario = Scenario::from_path(&cli.scenario)?;
+    let keys = Keys::new(WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?);
+    let (target, start) = match scenario.leader.kind {
+        LeaderKind::Robot => {
+            let id = scenario.leader_robot().context("no leader robot in the scenario")?;
+            let start = scenario.robot_spec(id).map(|r| r.start).unwrap_or_default();
+            (keys.robot(RobotId(id), RobotChannel::CmdVel), start)
+        }
+        LeaderKind::Human => (keys.human_cmd_vel(), Pose2::default()),
+    };
+    let teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
+    let script = Script::new(&scenario.leader, start, scenario.control_dt_s);
+    let session = cli.zenoh.open()?;
+    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+
+    let (tx, rx) = mpsc::channel::<Event>();
+    let txc = tx.clone();
+    let _clock = session
+        .declare_subscriber(keys.clock())
+        .callback(move |sample| {
+            let ev = match decode::<Clock>(&sample.payload().to_bytes()) {
+                Ok(c) => Event::Clock(c),
+                Err(e) => Event::Bad(e.to_string()),
+            };
+            let _ = txc.send(ev);
+        })
+        .wait()
+        .map_err(z)?;
+    if teleop {
+        let txk = tx.clone();
+        std::thread::spawn(move || {
+            eprintln!("teleop: type keys then Enter — w/s forward/back, a/d turn, q/e sideways, x stop");
+            let mut line = String::new();
+            while std::io::stdin().read_line(&mut line).map(|n| n > 0).unwrap_or(false) {
+                let _ = txk.send(Event::Keys(line.trim_end_matches('\n').to_string()));
+                line.clear();
+            }
+        });
+    }
+    drop(tx);
+    let publisher = session
+        .declare_publisher(&target)
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(z)?;
+    let _token = session.liveliness().declare_token(keys.alive_leader()).wait().map_err(z)?;
+    tracing::info!(target, teleop, "leader up");
+
+    let mut bad = BadMessages::default();
+    let mut tick = 0u64;
+    let mut teleop_cmd = [0.0; 3];
+    let mut published = 0u64;
+    loop {
+        if shutdown.requested() {
+            break;
+        }
+        // Publish on every clock tick and, in any case, every 50 ms (so that a late-connected
+        // agent gets its windows even while the sim is waiting).
+        let first = match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(ev) => Some(ev),
+            Err(mpsc::RecvTimeoutError::Timeout) => None,
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        };
+        let mut finished = false;
+        for ev in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
+            match ev {
+                Event::Clock(c) if c.state == RunState::Finished => {
+                    tracing::info!(tick = c.tick, "run finished");
+                    finished = true;
+                }
+                Event::Clock(c) => tick = tick.max(c.tick),
+                Event::Keys(k) => {
+                    teleop_cmd = apply_keys(teleop_cmd, &k);
+                    tracing::info!(cmd = ?teleop_cmd, "teleop");
+                }
+                Event::Bad(why) => bad.record(&keys.clock(), &why),
+            }
+        }
+        if finished {
+            break;
+        }
+        let windows = if teleop {
+            vec![VelocityWindow {
+                from_tick: tick,
+                until_tick: tick + TELEOP_WINDOW_TICKS,
+                vx_m_s: teleop_cmd[0],
+                vy_m_s: teleop_cmd[1],
+                yaw_rate_rad_s: teleop_cmd[2],
+            }]
+        } else {
+            script.windows(tick, LOOKAHEAD_TICKS)
+        };
+        for w in windows {
+            publisher.put(encode(&w)).wait().map_err(z)?;
+            published += 1;
+        }
+    }
+    tracing::info!(published, bad = bad.count(), "leader stopping");
+    let _ = session.close().wait();
+    Ok(())
+}

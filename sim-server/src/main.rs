@@ -1,0 +1,68 @@
+//! `pacc-sim`: the sim-server of a PACC run.
+use anyhow::{Context, Result};
+use clap::Parser;
+use pacc_deploy::net::ZenohArgs;
+use pacc_deploy::process::{init_logging, Shutdown};
+use pacc_protocol::keys::Keys;
+use pacc_protocol::scenario::Scenario;
+use pacc_protocol::WorldName;
+use pacc_sim::server::{run, SimOptions};
+use std::path::PathBuf;
+
+/// Runs the MuJoCo world of a scenario, stepping it with the agents over Zenoh.
+#[derive(Parser, Debug)]
+#[command(name = "pacc-sim", version)]
+struct Cli {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// World name (key prefix); defaults to the scenario name.
+    #[arg(long)]
+    world: Option<String>,
+    /// Override the scenario's duration.
+    #[arg(long)]
+    duration_s: Option<f64>,
+    /// Do not wait for the leader process before starting.
+    #[arg(long)]
+    no_wait_leader: bool,
+    /// Write the end-of-run report as JSON to this file too.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+fn main() -> Result<()> {
+    init_logging();
+    let cli = Cli::parse();
+    let shutdown = Shutdown::install()?;
+    let mut scenario = Scenario::from_path(&cli.scenario)?;
+    if let Some(d) = cli.duration_s {
+        scenario.duration_s = d;
+        scenario.validate()?;
+    }
+    let world = WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?;
+    let session = cli.zenoh.open()?;
+    let report = run(
+        &session,
+        &Keys::new(world),
+        &scenario,
+        &SimOptions {
+            wait_for_leader: !cli.no_wait_leader,
+        },
+        &shutdown,
+    )?;
+    if let Some(path) = &cli.report {
+        std::fs::write(path, serde_json::to_string_pretty(&report)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    std::thread::sleep(std::time::Duration::from_millis(200));
+    let _ = zenoh::Wait::wait(session.close());
+    if !report.completed {
+        anyhow::bail!(
+            "run not completed: {}",
+            report.stop_reason.unwrap_or_default()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,359 @@
+//! The sim-server's run loop: publishes each robot's sensors on its own key, applies the
+//! commands it gets back, steps the physics in lockstep or real time, and reports.
+
+use crate::stats::{rpy, StatsAccumulator};
+use crate::world::World;
+use anyhow::{Context, Result};
+use pacc_deploy::process::{BadMessages, Shutdown};
+use pacc_protocol::keys::{Keys, RobotChannel};
+use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
+use pacc_protocol::messages::clock::{Clock, RunState};
+use pacc_protocol::messages::report::{GroundTruth, SimReport};
+use pacc_protocol::messages::sim_to_agent::SimToAgent;
+use pacc_protocol::scenario::{Scenario, StepMode};
+use pacc_protocol::{decode, encode, RobotId};
+use std::collections::{BTreeSet, HashMap};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::Wait;
+
+/// Damping gain of the safe mode.
+pub const DAMP_KD_NM_S_PER_RAD: f64 = 5.0;
+/// Ground truth is published every this many ticks.
+pub const GROUND_TRUTH_EVERY_TICKS: u64 = 10;
+
+/// Options of one sim-server run.
+#[derive(Debug, Clone)]
+pub struct SimOptions {
+    /// Wait for the leader's liveliness token before tick 0.
+    pub wait_for_leader: bool,
+}
+
+enum Event {
+    Command(RobotId, JointCommand),
+    Bad(Option<RobotId>, String, String),
+    AgentAlive(RobotId, bool),
+    LeaderAlive(bool),
+}
+
+struct RobotSlot {
+    id: RobotId,
+    stats: StatsAccumulator,
+    live: bool,
+    last: Option<(JointCommand, Instant)>,
+    pending: Option<JointCommand>,
+}
+
+/// Runs the scenario until its duration, a shutdown request, or a startup failure.
+pub fn run(
+    session: &zenoh::Session,
+    keys: &Keys,
+    scenario: &Scenario,
+    options: &SimOptions,
+    shutdown: &Shutdown,
+) -> Result<SimReport> {
+    let mut world = World::new(scenario).context("building the world")?;
+    let (tx, rx) = mpsc::channel::<Event>();
+
+    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+    let cmd_keys = keys.clone();
+    let txc = tx.clone();
+    let _commands = session
+        .declare_subscriber(keys.every_robot(RobotChannel::Command))
+        .callback(move |sample| {
+            let key = sample.key_expr().as_str().to_string();
+            let Some((id, _)) = cmd_keys.parse_robot(&key) else {
+                let _ = txc.send(Event::Bad(None, key, "unparsable key".into()));
+                return;
+            };
+            let event = match decode::<JointCommand>(&sample.payload().to_bytes()) {
+                Err(e) => Event::Bad(Some(id), key, e.to_string()),
+                Ok(c) if c.robot != id => Event::Bad(Some(id), key, format!("robot {} on robot {id}'s key", c.robot)),
+                Ok(c) => match c.validate() {
+                    Err(e) => Event::Bad(Some(id), key, e),
+                    Ok(()) => Event::Command(id, c),
+                },
+            };
+            let _ = txc.send(event);
+        })
+        .wait()
+        .map_err(z)?;
+    let alive_keys = keys.clone();
+    let txa = tx.clone();
+    let _agents = session
+        .liveliness()
+        .declare_subscriber(keys.every_alive_agent())
+        .history(true)
+        .callback(move |sample| {
+            if let Some(id) = alive_keys.parse_alive_agent(sample.key_expr().as_str()) {
+                let _ = txa.send(Event::AgentAlive(id, sample.kind() == SampleKind::Put));
+            }
+        })
+        .wait()
+        .map_err(z)?;
+    let txl = tx.clone();
+    let _leader = session
+        .liveliness()
+        .declare_subscriber(keys.alive_leader())
+        .history(true)
+        .callback(move |sample| {
+            let _ = txl.send(Event::LeaderAlive(sample.kind() == SampleKind::Put));
+        })
+        .wait()
+        .map_err(z)?;
+    drop(tx);
+
+    let block = CongestionControl::Block;
+    let mut sensor_pubs = Vec::new();
+    let mut truth_pubs = Vec::new();
+    let mut slots = Vec::new();
+    for id in world.robot_ids() {
+        sensor_pubs.push(
+            session
+                .declare_publisher(keys.robot(id, RobotChannel::Sensors))
+                .congestion_control(block)
+                .wait()
+                .map_err(z)?,
+        );
+        truth_pubs.push(session.declare_publisher(keys.ground_truth(id)).wait().map_err(z)?);
+        let role = scenario.robot_spec(id.0).map(|r| r.role).context("robot missing from scenario")?;
+        slots.push(RobotSlot {
+            id,
+            stats: StatsAccumulator::new(id, role),
+            live: false,
+            last: None,
+            pending: None,
+        });
+    }
+    let index: HashMap<RobotId, usize> = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
+    let clock_pub = session.declare_publisher(keys.clock()).congestion_control(block).wait().map_err(z)?;
+    let _token = session.liveliness().declare_token(keys.alive_sim()).wait().map_err(z)?;
+
+    let total = scenario.total_ticks();
+    let clock = |tick: u64, state: RunState| Clock {
+        tick,
+        sim_time_s: tick as f64 * scenario.control_dt_s,
+        control_dt_s: scenario.control_dt_s,
+        step_mode: scenario.step_mode,
+        state,
+        total_ticks: total,
+    };
+    let mut unattributed = BadMessages::default();
+    let mut bad_log = BadMessages::default();
+    let mut leader_live = false;
+
+    let mut handle = |event: Event, slots: &mut Vec<RobotSlot>, leader_live: &mut bool, tick: u64| match event {
+        Event::Command(id, c) => {
+            if let Some(&i) = index.get(&id) {
+                if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
+                    slots[i].pending = Some(c.clone());
+                }
+                slots[i].last = Some((c, Instant::now()));
+            } else {
+                unattributed.record(&keys.robot(id, RobotChannel::Command), "robot not in the scenario");
+            }
+        }
+        Event::Bad(id, key, why) => {
+            match id.and_then(|id| index.get(&id)) {
+                Some(&i) => slots[i].stats.bad_messages += 1,
+                None => unattributed.record(&key, &why),
+            }
+            bad_log.record(&key, &why);
+        }
+        Event::AgentAlive(id, up) => {
+            if let Some(&i) = index.get(&id) {
+                if slots[i].live != up {
+                    tracing::info!(robot = %id, "agent {}", if up { "up" } else { "gone" });
+                }
+                slots[i].live = up;
+            }
+        }
+        Event::LeaderAlive(up) => *leader_live = up,
+    };
+
+    // Startup: wait for every agent (and the leader) to be up.
+    let deadline = Instant::now() + Duration::from_secs_f64(scenario.startup_timeout_s);
+    let mut stop_reason = None;
+    tracing::info!(robots = slots.len(), "waiting for agents");
+    loop {
+        if slots.iter().all(|s| s.live) && (leader_live || !options.wait_for_leader) {
+            break;
+        }
+        if shutdown.requested() {
+            stop_reason = Some("interrupted during startup".to_string());
+            break;
+        }
+        if Instant::now() > deadline {
+            let missing: Vec<String> = slots.iter().filter(|s| !s.live).map(|s| format!("agent {}", s.id)).collect();
+            let mut who = missing.join(", ");
+            if options.wait_for_leader && !leader_live {
+                who = if who.is_empty() { "leader".into() } else { format!("{who}, leader") };
+            }
+            stop_reason = Some(format!("startup timeout after {} s waiting for {who}", scenario.startup_timeout_s));
+            break;
+        }
+        let _ = clock_pub.put(encode(&clock(0, RunState::Waiting))).wait();
+        if let Ok(ev) = rx.recv_timeout(Duration::from_millis(100)) {
+            handle(ev, &mut slots, &mut leader_live, 0);
+        }
+    }
+
+    let started = Instant::now();
+    let mut ticks = 0;
+    let timeout = Duration::from_secs_f64(scenario.lockstep_timeout_s);
+    let stale = Duration::from_secs_f64(scenario.stale_command_s);
+    let period = Duration::from_secs_f64(scenario.control_dt_s);
+    let mut next_wall = Instant::now();
+    if stop_reason.is_none() {
+        tracing::info!(total_ticks = total, mode = ?scenario.step_mode, "running");
+        for tick in 0..total {
+            if shutdown.requested() {
+                stop_reason = Some("interrupted".into());
+                break;
+            }
+            clock_pub.put(encode(&clock(tick, RunState::Running))).wait().map_err(z)?;
+            for (i, p) in sensor_pubs.iter().enumerate() {
+                let frame = world.sensor_frame(i, tick);
+                p.put(encode(&SimToAgent::Sensors(frame))).wait().map_err(z)?;
+            }
+            match scenario.step_mode {
+                StepMode::Lockstep => {
+                    let deadline = Instant::now() + timeout;
+                    loop {
+                        while let Ok(ev) = rx.try_recv() {
+                            handle(ev, &mut slots, &mut leader_live, tick);
+                        }
+                        if slots.iter().all(|s| !s.live || s.pending.is_some()) {
+                            break;
+                        }
+                        let now = Instant::now();
+                        if now >= deadline || shutdown.requested() {
+                            break;
+                        }
+                        if let Ok(ev) = rx.recv_timeout(deadline - now) {
+                            handle(ev, &mut slots, &mut leader_live, tick);
+                        }
+                    }
+                    for (i, s) in slots.iter_mut().enumerate() {
+                        match s.pending.take() {
+                            Some(c) => apply(&mut world, i, s, &c),
+                            None => {
+                                s.stats.missed_ticks += 1;
+                                // Hold the last command of a live agent; damp a robot whose agent is gone.
+                                match (&s.last, s.live) {
+                                    (Some((c, _)), true) => {
+                                        let c = c.clone();
+                                        apply(&mut world, i, s, &c)
+                                    }
+                                    _ => {
+                                        world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
+                                        s.stats.damped_ticks += 1;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                StepMode::RealTime => {
+                    next_wall += period;
+                    loop {
+                        let now = Instant::now();
+                        if now >= next_wall {
+                            break;
+                        }
+                        if let Ok(ev) = rx.recv_timeout(next_wall - now) {
+                            handle(ev, &mut slots, &mut leader_live, tick);
+                        }
+                    }
+                    while let Ok(ev) = rx.try_recv() {
+                        handle(ev, &mut slots, &mut leader_live, tick);
+                    }
+                    let now = Instant::now();
+                    for (i, s) in slots.iter_mut().enumerate() {
+                        match s.last.clone() {
+                            Some((c, at)) if now.duration_since(at) <= stale && s.live => {
+                                if c.tick != tick {
+                                    s.stats.missed_ticks += 1;
+                                }
+                                apply(&mut world, i, s, &c)
+                            }
+                            _ => {
+                                s.stats.missed_ticks += 1;
+                                world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
+                                s.stats.damped_ticks += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            world.step_tick();
+            ticks = tick + 1;
+            for (i, s) in slots.iter_mut().enumerate() {
+                let pose = world.base_pose(i);
+                s.stats.observe(&pose);
+                if ticks % GROUND_TRUTH_EVERY_TICKS == 0 {
+                    let gt = GroundTruth {
+                        robot: s.id,
+                        tick: ticks,
+                        sim_time_s: world.time_s(),
+                        base_pos_m: pose.pos_m,
+                        base_rpy_rad: rpy(pose.quat_wxyz),
+                        base_lin_vel_m_s: pose.lin_vel_m_s,
+                    };
+                    let _ = truth_pubs[i].put(encode(&gt)).wait();
+                }
+            }
+        }
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let completed = stop_reason.is_none() && ticks == total;
+    let reason = stop_reason.clone().unwrap_or_else(|| "run complete".into());
+    let _ = clock_pub.put(encode(&clock(ticks, RunState::Finished))).wait();
+    for p in &sensor_pubs {
+        let _ = p.put(encode(&SimToAgent::Shutdown { reason: reason.clone() })).wait();
+    }
+    let robots: Vec<_> = slots
+        .iter()
+        .enumerate()
+        .map(|(i, s)| s.stats.finish(world.robot_qpos(i)))
+        .collect();
+    let report = SimReport {
+        scenario: scenario.name.clone(),
+        completed,
+        stop_reason,
+        sim_time_s: world.time_s(),
+        wall_time_s: wall,
+        step_mode: scenario.step_mode,
+        ticks,
+        physics_steps: world.physics_steps(),
+        bad_messages_unattributed: unattributed.count(),
+        robots,
+    };
+    session
+        .put(keys.sim_report(), encode(&report))
+        .congestion_control(block)
+        .wait()
+        .map_err(z)?;
+    let live: BTreeSet<RobotId> = slots.iter().filter(|s| s.live).map(|s| s.id).collect();
+    tracing::info!(
+        ticks,
+        sim_time_s = report.sim_time_s,
+        wall_time_s = wall,
+        steps_per_s = report.physics_steps as f64 / wall.max(1e-9),
+        live_agents = ?live,
+        "finished: {reason}"
+    );
+    Ok(report)
+}
+
+fn apply(world: &mut World, i: usize, s: &mut RobotSlot, c: &JointCommand) {
+    match c.mode {
+        CommandMode::Torque => world.set_torques(i, &c.tau_nm),
+        CommandMode::Damp => {
+            world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
+            s.stats.damped_ticks += 1;
+        }
+    }
+}

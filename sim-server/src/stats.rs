@@ -1,0 +1,154 @@
+//! Per-robot statistics gathered from ground truth over a run (pure).
+
+use crate::world::BasePose;
+use nalgebra::{Quaternion, UnitQuaternion};
+use pacc_protocol::messages::report::RobotStats;
+use pacc_protocol::scenario::Role;
+use pacc_protocol::RobotId;
+
+/// A trunk lower than this counts as a fall.
+pub const FALL_HEIGHT_M: f64 = 0.18;
+/// A trunk rolled or pitched past this counts as a fall.
+pub const FALL_TILT_RAD: f64 = 1.0;
+
+/// Roll, pitch, yaw (ZYX) of a (w, x, y, z) quaternion.
+pub fn rpy(quat_wxyz: [f64; 4]) -> [f64; 3] {
+    let [w, x, y, z] = quat_wxyz;
+    let (r, p, yaw) = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)).euler_angles();
+    [r, p, yaw]
+}
+
+/// Accumulates one robot's statistics tick by tick.
+#[derive(Debug, Clone)]
+pub struct StatsAccumulator {
+    robot: RobotId,
+    role: Role,
+    start: Option<([f64; 3], f64)>,
+    last: [f64; 3],
+    prev_yaw: f64,
+    yaw_unwrapped: f64,
+    min_h: f64,
+    sum_h: f64,
+    n: u64,
+    max_roll: f64,
+    max_pitch: f64,
+    fell: bool,
+    /// Ticks without this robot's command for that tick.
+    pub missed_ticks: u64,
+    /// Refused command messages.
+    pub bad_messages: u64,
+    /// Ticks in damping mode.
+    pub damped_ticks: u64,
+}
+
+impl StatsAccumulator {
+    /// A fresh accumulator.
+    pub fn new(robot: RobotId, role: Role) -> Self {
+        Self {
+            robot,
+            role,
+            start: None,
+            last: [0.0; 3],
+            prev_yaw: 0.0,
+            yaw_unwrapped: 0.0,
+            min_h: f64::INFINITY,
+            sum_h: 0.0,
+            n: 0,
+            max_roll: 0.0,
+            max_pitch: 0.0,
+            fell: false,
+            missed_ticks: 0,
+            bad_messages: 0,
+            damped_ticks: 0,
+        }
+    }
+
+    /// Adds one tick's pose.
+    pub fn observe(&mut self, pose: &BasePose) {
+        let [roll, pitch, yaw] = rpy(pose.quat_wxyz);
+        match self.start {
+            None => {
+                self.start = Some((pose.pos_m, yaw));
+                self.prev_yaw = yaw;
+            }
+            Some(_) => {
+                let mut d = yaw - self.prev_yaw;
+                d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                self.yaw_unwrapped += d;
+                self.prev_yaw = yaw;
+            }
+        }
+        let h = pose.pos_m[2];
+        self.last = pose.pos_m;
+        self.min_h = self.min_h.min(h);
+        self.sum_h += h;
+        self.n += 1;
+        self.max_roll = self.max_roll.max(roll.abs());
+        self.max_pitch = self.max_pitch.max(pitch.abs());
+        if h < FALL_HEIGHT_M || roll.abs() > FALL_TILT_RAD || pitch.abs() > FALL_TILT_RAD {
+            self.fell = true;
+        }
+    }
+
+    /// The statistics so far.
+    pub fn finish(&self, final_qpos: Vec<f64>) -> RobotStats {
+        let (p0, yaw0) = self.start.unwrap_or(([0.0; 3], 0.0));
+        let (dx, dy) = (self.last[0] - p0[0], self.last[1] - p0[1]);
+        RobotStats {
+            robot: self.robot,
+            role: self.role,
+            fell: self.fell,
+            distance_m: dx.hypot(dy),
+            min_base_height_m: if self.n > 0 { self.min_h } else { 0.0 },
+            mean_base_height_m: if self.n > 0 { self.sum_h / self.n as f64 } else { 0.0 },
+            max_abs_roll_rad: self.max_roll,
+            max_abs_pitch_rad: self.max_pitch,
+            yaw_change_rad: self.yaw_unwrapped,
+            lateral_drift_m: -yaw0.sin() * dx + yaw0.cos() * dy,
+            missed_ticks: self.missed_ticks,
+            bad_messages: self.bad_messages,
+            damped_ticks: self.damped_ticks,
+            final_qpos,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(x: f64, y: f64, z: f64, yaw: f64) -> BasePose {
+        BasePose {
+            pos_m: [x, y, z],
+            quat_wxyz: [(yaw / 2.0).cos(), 0.0, 0.0, (yaw / 2.0).sin()],
+            lin_vel_m_s: [0.0; 3],
+        }
+    }
+
+    #[test]
+    fn distance_drift_and_unwrapped_yaw() {
+        let mut s = StatsAccumulator::new(RobotId(0), Role::Leader);
+        // Start facing +y, walk 2 m along +y with a 0.1 m drift to the left (−x), while turning
+        // through ±π several times.
+        let n = 400;
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let yaw = std::f64::consts::FRAC_PI_2 + 8.0 * t;
+            s.observe(&pose(-0.1 * t, 2.0 * t, 0.33, yaw));
+        }
+        let r = s.finish(vec![]);
+        assert!((r.distance_m - (2.0f64.hypot(0.1))).abs() < 1e-9);
+        assert!((r.lateral_drift_m - 0.1).abs() < 1e-9, "{}", r.lateral_drift_m);
+        assert!((r.yaw_change_rad - 8.0).abs() < 1e-9, "{}", r.yaw_change_rad);
+        assert!(!r.fell);
+        assert!((r.min_base_height_m - 0.33).abs() < 1e-12);
+    }
+
+    #[test]
+    fn low_trunk_is_a_fall() {
+        let mut s = StatsAccumulator::new(RobotId(1), Role::Follower);
+        s.observe(&pose(0.0, 0.0, 0.33, 0.0));
+        s.observe(&pose(0.0, 0.0, 0.1, 0.0));
+        assert!(s.finish(vec![]).fell);
+    }
+}

@@ -1,0 +1,262 @@
+//! The MuJoCo world of a scenario through FFI (mujoco-rs): build, read sensors, apply torques,
+//! step. Everything here is synchronous and single-threaded; determinism follows.
+
+use crate::mjcf::{world_xml, WorldError};
+use crate::names::Names;
+use mujoco_rs::prelude::*;
+use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
+use pacc_protocol::messages::{N_ARM_JOINTS, N_LEGS, N_LEG_JOINTS};
+use pacc_protocol::scenario::Scenario;
+use pacc_protocol::RobotId;
+use std::sync::Arc;
+
+/// Touch-sensor force above which a foot counts as in contact.
+pub const CONTACT_THRESHOLD_N: f64 = 1.0;
+
+/// Why the world could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The scenario asks for something not built yet.
+    #[error(transparent)]
+    World(#[from] WorldError),
+    /// MuJoCo refused the generated model.
+    #[error("MuJoCo could not compile the world: {0}")]
+    Compile(String),
+    /// A named element is missing from the compiled model (a bug of the MJCF writer).
+    #[error("element {0:?} missing from the compiled model")]
+    Missing(String),
+}
+
+#[derive(Debug, Clone)]
+struct SensorAdr {
+    q: [usize; N_LEG_JOINTS],
+    dq: [usize; N_LEG_JOINTS],
+    arm_q: [usize; N_ARM_JOINTS],
+    arm_dq: [usize; N_ARM_JOINTS],
+    quat: usize,
+    gyro: usize,
+    accel: usize,
+    pos: usize,
+    linvel: usize,
+    touch: [usize; N_LEGS],
+}
+
+/// Indices of one robot in the compiled model.
+#[derive(Debug, Clone)]
+struct RobotHandles {
+    id: RobotId,
+    qpos_adr: usize,
+    dof_adr: usize,
+    leg_qpos: [usize; N_LEG_JOINTS],
+    leg_dof: [usize; N_LEG_JOINTS],
+    arm_qpos: [usize; N_ARM_JOINTS],
+    actuators: [usize; N_LEG_JOINTS],
+    torque_limit: [f64; N_LEG_JOINTS],
+    sensors: SensorAdr,
+}
+
+/// Planar-free ground-truth base pose of one robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BasePose {
+    /// Trunk position.
+    pub pos_m: [f64; 3],
+    /// Trunk orientation (w, x, y, z).
+    pub quat_wxyz: [f64; 4],
+    /// Trunk linear velocity in the world.
+    pub lin_vel_m_s: [f64; 3],
+}
+
+/// The simulated world.
+pub struct World {
+    data: MjData<Arc<MjModel>>,
+    robots: Vec<RobotHandles>,
+    steps_per_tick: u64,
+    physics_steps: u64,
+}
+
+impl World {
+    /// Builds the world of `scenario` and puts every robot in its home pose.
+    pub fn new(scenario: &Scenario) -> Result<Self, BuildError> {
+        let xml = world_xml(scenario)?;
+        let model = Arc::new(MjModel::from_xml_string(&xml).map_err(|e| BuildError::Compile(e.to_string()))?);
+        let mut robots = Vec::new();
+        for spec in &scenario.robots {
+            robots.push(handles(&model, RobotId(spec.id), scenario)?);
+        }
+        let mut data = MjData::new(model.clone());
+        let home = scenario.robot.home_q_rad;
+        for r in &robots {
+            let qpos = data.qpos_mut();
+            for (i, adr) in r.leg_qpos.iter().enumerate() {
+                qpos[*adr] = home[i % 3];
+            }
+        }
+        data.forward();
+        Ok(Self {
+            data,
+            robots,
+            steps_per_tick: scenario.physics_steps_per_tick(),
+            physics_steps: 0,
+        })
+    }
+
+    /// The robots, in scenario order.
+    pub fn robot_ids(&self) -> Vec<RobotId> {
+        self.robots.iter().map(|r| r.id).collect()
+    }
+
+    /// Simulated time.
+    pub fn time_s(&self) -> f64 {
+        self.data.ffi().time
+    }
+
+    /// Physics steps taken so far.
+    pub fn physics_steps(&self) -> u64 {
+        self.physics_steps
+    }
+
+    /// The sensor frame of robot number `idx` (scenario order) for `tick`.
+    pub fn sensor_frame(&self, idx: usize, tick: u64) -> SensorFrame {
+        let r = &self.robots[idx];
+        let sd = self.data.sensordata();
+        let s = &r.sensors;
+        let pick = |adr: usize| sd[adr];
+        let pick3 = |adr: usize| [sd[adr], sd[adr + 1], sd[adr + 2]];
+        let mut quat = [sd[s.quat], sd[s.quat + 1], sd[s.quat + 2], sd[s.quat + 3]];
+        let n = quat.iter().map(|v| v * v).sum::<f64>().sqrt();
+        quat.iter_mut().for_each(|v| *v /= n);
+        let touch = s.touch.map(pick);
+        SensorFrame {
+            robot: r.id,
+            tick,
+            sim_time_s: self.time_s(),
+            leg_q_rad: s.q.map(pick),
+            leg_dq_rad_s: s.dq.map(pick),
+            arm_q_rad: s.arm_q.map(pick),
+            arm_dq_rad_s: s.arm_dq.map(pick),
+            imu: Imu {
+                quat_wxyz: quat,
+                gyro_rad_s: pick3(s.gyro),
+                accel_m_s2: pick3(s.accel),
+            },
+            foot_contact: touch.map(|f| f > CONTACT_THRESHOLD_N),
+            foot_force_n: touch,
+            ground_truth: GroundTruthBase {
+                pos_m: pick3(s.pos),
+                lin_vel_m_s: pick3(s.linvel),
+            },
+        }
+    }
+
+    /// Applies leg torques to robot `idx`, clipped to the actuator limits.
+    pub fn set_torques(&mut self, idx: usize, tau_nm: &[f64]) {
+        let r = &self.robots[idx];
+        let ctrl = self.data.ctrl_mut();
+        for (i, (adr, tau)) in r.actuators.iter().zip(tau_nm).enumerate() {
+            ctrl[*adr] = tau.clamp(-r.torque_limit[i], r.torque_limit[i]);
+        }
+    }
+
+    /// Damping mode for robot `idx`: τ = −kd·q̇ on every leg joint.
+    pub fn set_damping(&mut self, idx: usize, kd_nm_s_per_rad: f64) {
+        let r = self.robots[idx].clone();
+        let tau: Vec<f64> = {
+            let qvel = self.data.qvel();
+            r.leg_dof.iter().map(|d| -kd_nm_s_per_rad * qvel[*d]).collect()
+        };
+        self.set_torques(idx, &tau);
+    }
+
+    /// Steps one control tick (control_dt / physics_dt physics steps).
+    pub fn step_tick(&mut self) {
+        for _ in 0..self.steps_per_tick {
+            self.data.step();
+        }
+        self.physics_steps += self.steps_per_tick;
+    }
+
+    /// Ground-truth base pose of robot `idx`.
+    pub fn base_pose(&self, idx: usize) -> BasePose {
+        let r = &self.robots[idx];
+        let q = &self.data.qpos()[r.qpos_adr..r.qpos_adr + 7];
+        let v = &self.data.qvel()[r.dof_adr..r.dof_adr + 3];
+        BasePose {
+            pos_m: [q[0], q[1], q[2]],
+            quat_wxyz: [q[3], q[4], q[5], q[6]],
+            lin_vel_m_s: [v[0], v[1], v[2]],
+        }
+    }
+
+    /// Generalized position of robot `idx`: base xyz, quaternion, 12 leg joints, 3 arm joints.
+    pub fn robot_qpos(&self, idx: usize) -> Vec<f64> {
+        let r = &self.robots[idx];
+        let q = self.data.qpos();
+        let mut out: Vec<f64> = q[r.qpos_adr..r.qpos_adr + 7].to_vec();
+        out.extend(r.leg_qpos.iter().map(|a| q[*a]));
+        out.extend(r.arm_qpos.iter().map(|a| q[*a]));
+        out
+    }
+}
+
+fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHandles, BuildError> {
+    let n = Names::new(id);
+    let find = |ty: MjtObjBase, name: String| model.name_to_id(ty, &name).ok_or(BuildError::Missing(name));
+    let joint = |name: String| find(MjtObjBase::mjOBJ_JOINT, name);
+    let sensor = |what: String| -> Result<usize, BuildError> {
+        let id = find(MjtObjBase::mjOBJ_SENSOR, n.sensor(&what))?;
+        Ok(model.sensor_adr()[id] as usize)
+    };
+    let root = joint(n.root())?;
+    let mut leg_qpos = [0; N_LEG_JOINTS];
+    let mut leg_dof = [0; N_LEG_JOINTS];
+    let mut actuators = [0; N_LEG_JOINTS];
+    let mut torque_limit = [0.0; N_LEG_JOINTS];
+    let mut q = [0; N_LEG_JOINTS];
+    let mut dq = [0; N_LEG_JOINTS];
+    for leg in 0..N_LEGS {
+        for link in 0..3 {
+            let i = leg * 3 + link;
+            let j = joint(n.leg_joint(leg, link))?;
+            leg_qpos[i] = model.jnt_qposadr()[j] as usize;
+            leg_dof[i] = model.jnt_dofadr()[j] as usize;
+            actuators[i] = find(MjtObjBase::mjOBJ_ACTUATOR, n.motor(leg, link))?;
+            torque_limit[i] = scenario.robot.torque_limit_nm[link];
+            q[i] = sensor(format!("q_{leg}_{link}"))?;
+            dq[i] = sensor(format!("dq_{leg}_{link}"))?;
+        }
+    }
+    let mut arm_qpos = [0; N_ARM_JOINTS];
+    let mut arm_q = [0; N_ARM_JOINTS];
+    let mut arm_dq = [0; N_ARM_JOINTS];
+    for j in 0..N_ARM_JOINTS {
+        arm_qpos[j] = model.jnt_qposadr()[joint(n.arm_joint(j))?] as usize;
+        arm_q[j] = sensor(format!("arm_q_{j}"))?;
+        arm_dq[j] = sensor(format!("arm_dq_{j}"))?;
+    }
+    let mut touch = [0; N_LEGS];
+    for (leg, t) in touch.iter_mut().enumerate() {
+        *t = sensor(format!("touch_{leg}"))?;
+    }
+    Ok(RobotHandles {
+        id,
+        qpos_adr: model.jnt_qposadr()[root] as usize,
+        dof_adr: model.jnt_dofadr()[root] as usize,
+        leg_qpos,
+        leg_dof,
+        arm_qpos,
+        actuators,
+        torque_limit,
+        sensors: SensorAdr {
+            q,
+            dq,
+            arm_q,
+            arm_dq,
+            quat: sensor("quat".into())?,
+            gyro: sensor("gyro".into())?,
+            accel: sensor("accel".into())?,
+            pos: sensor("pos".into())?,
+            linvel: sensor("linvel".into())?,
+            touch,
+        },
+    })
+}
