@@ -14,7 +14,8 @@ pub fn rotation_from_wxyz(q: [f64; 4]) -> Matrix3<f64> {
 
 /// Roll, pitch, yaw (ZYX) of a (w, x, y, z) quaternion.
 pub fn rpy_from_wxyz(q: [f64; 4]) -> Vector3<f64> {
-    let (r, p, y) = UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
+    let (r, p, y) =
+        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])).euler_angles();
     Vector3::new(r, p, y)
 }
 
@@ -44,7 +45,8 @@ mod tests {
     fn quaternion_and_euler_agree() {
         let (r, p, y) = (0.1, -0.2, 2.5);
         let m = rot_z(y) * rot_y(p) * rot_x(r);
-        let q = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
+        let q =
+            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(m));
         let wxyz = [q.w, q.i, q.j, q.k];
         assert!((rotation_from_wxyz(wxyz) - m).norm() < 1e-12);
         assert!((rpy_from_wxyz(wxyz) - Vector3::new(r, p, y)).norm() < 1e-12);

@@ -62,7 +62,10 @@ mod tests {
         let r = RobotDescription::aliengo();
         let k = LegKinematics::new(&r);
         let p = k.foot_position(0, r.home_q_rad);
-        assert!((p.x - 0.2399).abs() < 1e-9 && (p.y - (0.051 + 0.083)).abs() < 1e-9, "{p}");
+        assert!(
+            (p.x - 0.2399).abs() < 1e-9 && (p.y - (0.051 + 0.083)).abs() < 1e-9,
+            "{p}"
+        );
         assert!((-p.z + r.foot_radius_m - r.home_base_height_m()).abs() < 1e-12);
         let p_rr = k.foot_position(3, r.home_q_rad);
         assert!((p_rr.x + 0.2399).abs() < 1e-9 && (p_rr.y + 0.134).abs() < 1e-9);

@@ -33,6 +33,8 @@ struct Cli {
     zenoh: ZenohArgs,
 }
 
+// Frames move through the channel by value once per tick; boxing them would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 enum Event {
     Sim(SimToAgent),
     Window(VelocityWindow),
@@ -60,9 +62,10 @@ fn main() -> Result<()> {
         .callback(move |sample| {
             let ev = match decode::<SimToAgent>(&sample.payload().to_bytes()) {
                 Err(e) => Event::Bad(k.clone(), e.to_string()),
-                Ok(SimToAgent::Sensors(f)) if f.robot != id => {
-                    Event::Bad(k.clone(), format!("frame of robot {} on robot {id}'s key", f.robot))
-                }
+                Ok(SimToAgent::Sensors(f)) if f.robot != id => Event::Bad(
+                    k.clone(),
+                    format!("frame of robot {} on robot {id}'s key", f.robot),
+                ),
                 Ok(SimToAgent::Sensors(f)) => match f.validate() {
                     Err(e) => Event::Bad(k.clone(), e),
                     Ok(()) => Event::Sim(SimToAgent::Sensors(f)),
@@ -134,15 +137,23 @@ fn main() -> Result<()> {
                     let now = Instant::now();
                     if now >= deadline {
                         cmd_vel_timeouts += 1;
-                        tracing::warn!(tick = frame.tick, "no velocity command for this tick: standing still");
+                        tracing::warn!(
+                            tick = frame.tick,
+                            "no velocity command for this tick: standing still"
+                        );
                         break;
                     }
                     match rx.recv_timeout(deadline - now) {
                         Ok(Event::Window(w)) => agent.on_window(w),
                         Ok(Event::Bad(key, why)) => bad.record(&key, &why),
-                        Ok(Event::Sim(SimToAgent::Shutdown { reason })) => pending_shutdown = Some(reason),
+                        Ok(Event::Sim(SimToAgent::Shutdown { reason })) => {
+                            pending_shutdown = Some(reason)
+                        }
                         Ok(Event::Sim(SimToAgent::Sensors(newer))) => {
-                            tracing::warn!(tick = newer.tick, "sensor frame while waiting for a velocity command: dropped");
+                            tracing::warn!(
+                                tick = newer.tick,
+                                "sensor frame while waiting for a velocity command: dropped"
+                            );
                         }
                         Err(_) => {}
                     }
@@ -171,7 +182,12 @@ fn main() -> Result<()> {
         .wait()
         .map_err(z)
         .context("publishing the report")?;
-    tracing::info!(answered, bad = bad.count(), cmd_vel_timeouts, "agent stopping: {reason}");
+    tracing::info!(
+        answered,
+        bad = bad.count(),
+        cmd_vel_timeouts,
+        "agent stopping: {reason}"
+    );
     std::thread::sleep(Duration::from_millis(200));
     let _ = session.close().wait();
     Ok(())

@@ -33,12 +33,17 @@ pub struct Agent {
 impl Agent {
     /// The agent of robot `id` in `scenario`.
     pub fn new(scenario: &Scenario, id: RobotId) -> Result<Self, AgentError> {
-        let spec = scenario.robot_spec(id.0).ok_or(AgentError::UnknownRobot(id))?;
+        let spec = scenario
+            .robot_spec(id.0)
+            .ok_or(AgentError::UnknownRobot(id))?;
         let c = &scenario.controller;
         let stand = match c.kind {
-            ControllerKind::Stand => {
-                StandController::new(&scenario.robot, &scenario.arm, c.stand_kp_nm_per_rad, c.stand_kd_nm_s_per_rad)
-            }
+            ControllerKind::Stand => StandController::new(
+                &scenario.robot,
+                &scenario.arm,
+                c.stand_kp_nm_per_rad,
+                c.stand_kd_nm_s_per_rad,
+            ),
         };
         Ok(Self {
             id,
@@ -69,7 +74,9 @@ impl Agent {
     /// Whether the agent should wait for a velocity window before answering `tick`: only a
     /// leader robot in lockstep, and only while no window covers the tick.
     pub fn needs_cmd_vel(&self, tick: u64) -> bool {
-        self.role == Role::Leader && self.step_mode == StepMode::Lockstep && self.windows.lookup(tick).is_none()
+        self.role == Role::Leader
+            && self.step_mode == StepMode::Lockstep
+            && self.windows.lookup(tick).is_none()
     }
 
     /// One control tick: the command answering `frame` and, every few ticks, telemetry.
@@ -86,7 +93,7 @@ impl Agent {
             mode: CommandMode::Torque,
             tau_nm: tau.to_vec(),
         };
-        let telemetry = (frame.tick % self.telemetry_every == 0).then(|| Telemetry {
+        let telemetry = frame.tick.is_multiple_of(self.telemetry_every).then(|| Telemetry {
             robot: self.id,
             tick: frame.tick,
             sim_time_s: frame.sim_time_s,

@@ -96,12 +96,17 @@ mod tests {
         let c = StandController::new(&r, &arm, 80.0, 3.0);
         let tau = c.torques(&frame_at_home(&r));
         // With the foot straight under the thigh joint, the thigh carries no torque and the
-        // calf torque is −(weight/4) × the horizontal lever of the foot about the calf joint.
+        // calf torque is +(weight/4) × the horizontal lever of the foot about the calf joint
+        // (positive calf torque pushes the foot down).
         let w4 = (r.mass_kg() + arm.mass_kg()) * 9.81 / 4.0;
         let lever = r.thigh_length_m * r.home_q_rad[1].sin();
         for leg in 0..4 {
             assert!(tau[3 * leg + 1].abs() < 1e-9, "thigh {}", tau[3 * leg + 1]);
-            assert!((tau[3 * leg + 2] - (-w4 * lever)).abs() < 1e-9, "calf {}", tau[3 * leg + 2]);
+            assert!(
+                (tau[3 * leg + 2] - w4 * lever).abs() < 1e-9,
+                "calf {}",
+                tau[3 * leg + 2]
+            );
         }
     }
 

@@ -93,7 +93,13 @@ fn free_port() -> Result<u16> {
 fn default_world(name: &str) -> String {
     let clean: String = name
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .take(40)
         .collect();
     let nanos = std::time::SystemTime::now()
@@ -123,7 +129,11 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         scenario.validate()?;
     }
     let scenario_path = std::fs::canonicalize(&args.scenario)?;
-    let world = WorldName::new(args.world.clone().unwrap_or_else(|| default_world(&scenario.name)))?;
+    let world = WorldName::new(
+        args.world
+            .clone()
+            .unwrap_or_else(|| default_world(&scenario.name)),
+    )?;
     let keys = Keys::new(world.clone());
     let bin_dir = match &args.bin_dir {
         Some(d) => d.clone(),
@@ -173,23 +183,27 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let t1 = tx.clone();
     let _sim_report = session
         .declare_subscriber(keys.sim_report())
-        .callback(move |s| match decode::<SimReport>(&s.payload().to_bytes()) {
-            Ok(r) => {
-                let _ = t1.send(Record::Sim(r));
-            }
-            Err(e) => tracing::warn!("bad sim report: {e}"),
-        })
+        .callback(
+            move |s| match decode::<SimReport>(&s.payload().to_bytes()) {
+                Ok(r) => {
+                    let _ = t1.send(Record::Sim(r));
+                }
+                Err(e) => tracing::warn!("bad sim report: {e}"),
+            },
+        )
         .wait()
         .map_err(z)?;
     let t2 = tx.clone();
     let _agent_reports = session
         .declare_subscriber(keys.every_robot(RobotChannel::Report))
-        .callback(move |s| match decode::<AgentReport>(&s.payload().to_bytes()) {
-            Ok(r) => {
-                let _ = t2.send(Record::Agent(r));
-            }
-            Err(e) => tracing::warn!("bad agent report: {e}"),
-        })
+        .callback(
+            move |s| match decode::<AgentReport>(&s.payload().to_bytes()) {
+                Ok(r) => {
+                    let _ = t2.send(Record::Agent(r));
+                }
+                Err(e) => tracing::warn!("bad agent report: {e}"),
+            },
+        )
         .wait()
         .map_err(z)?;
     let t3 = tx.clone();
@@ -240,11 +254,29 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     procs.push(spawn("sim", &bins[0], common(&sim_extra), Stdio::null())?);
     for r in &scenario.robots {
         let name = format!("agent-{}", r.id);
-        procs.push(spawn(&name, &bins[1], common(&["--robot-id".into(), r.id.to_string()]), Stdio::null())?);
+        procs.push(spawn(
+            &name,
+            &bins[1],
+            common(&["--robot-id".into(), r.id.to_string()]),
+            Stdio::null(),
+        )?);
     }
-    let leader_extra: Vec<String> = if args.teleop { vec!["--teleop".into()] } else { vec![] };
-    let leader_stdin = if args.teleop { Stdio::inherit() } else { Stdio::null() };
-    procs.push(spawn("leader", &bins[2], common(&leader_extra), leader_stdin)?);
+    let leader_extra: Vec<String> = if args.teleop {
+        vec!["--teleop".into()]
+    } else {
+        vec![]
+    };
+    let leader_stdin = if args.teleop {
+        Stdio::inherit()
+    } else {
+        Stdio::null()
+    };
+    procs.push(spawn(
+        "leader",
+        &bins[2],
+        common(&leader_extra),
+        leader_stdin,
+    )?);
     tracing::info!(world = %world, processes = procs.len(), out = %args.out.display(), "started");
 
     let total = scenario.total_ticks();
@@ -258,7 +290,9 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut agent_reports: Vec<AgentReport> = Vec::new();
     let mut problem: Option<String> = None;
     let mut interrupted_at: Option<Instant> = None;
-    let handle = |rec: Record, sim_report: &mut Option<SimReport>, agents: &mut Vec<AgentReport>| match rec {
+    let handle = |rec: Record,
+                  sim_report: &mut Option<SimReport>,
+                  agents: &mut Vec<AgentReport>| match rec {
         Record::Sim(r) => *sim_report = Some(r),
         Record::Agent(a) => {
             agents.retain(|x| x.robot != a.robot);
@@ -296,8 +330,16 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             }
         }
         if problem.is_none() {
-            if let Some(p) = procs[1..].iter_mut().find_map(|p| matches!(p.poll(), Some(c) if c != Some(0)).then_some(p)) {
-                let msg = format!("{} exited early with code {:?} (see {})", p.name, p.exit.flatten(), p.log);
+            if let Some(p) = procs[1..]
+                .iter_mut()
+                .find_map(|p| matches!(p.poll(), Some(c) if c != Some(0)).then_some(p))
+            {
+                let msg = format!(
+                    "{} exited early with code {:?} (see {})",
+                    p.name,
+                    p.exit.flatten(),
+                    p.log
+                );
                 bar.suspend(|| tracing::error!("{msg}"));
                 problem = Some(msg);
                 procs[0].terminate();
@@ -306,7 +348,9 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     }
     // Collect the reports, then let the others finish (they stop on the sim's shutdown message).
     let deadline = Instant::now() + Duration::from_secs(5);
-    while Instant::now() < deadline && (sim_report.is_none() || agent_reports.len() < scenario.robots.len()) {
+    while Instant::now() < deadline
+        && (sim_report.is_none() || agent_reports.len() < scenario.robots.len())
+    {
         if let Ok(rec) = rx.recv_timeout(Duration::from_millis(50)) {
             handle(rec, &mut sim_report, &mut agent_reports);
         }
@@ -346,7 +390,10 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         .collect();
     if problem.is_none() {
         if let Some(p) = outcomes.iter().find(|p| p.exit_code != Some(0)) {
-            problem = Some(format!("{} exited with code {:?} (see {})", p.name, p.exit_code, p.log));
+            problem = Some(format!(
+                "{} exited with code {:?} (see {})",
+                p.name, p.exit_code, p.log
+            ));
         }
     }
     let sim = match sim_report {

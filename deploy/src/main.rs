@@ -31,7 +31,11 @@ fn main() -> ExitCode {
     match cli.command {
         Cmd::Run(args) => match run(&args, &shutdown) {
             Ok(m) if m.completed => {
-                println!("{}: completed, metrics in {}", m.scenario, args.out.join("metrics.json").display());
+                println!(
+                    "{}: completed, metrics in {}",
+                    m.scenario,
+                    args.out.join("metrics.json").display()
+                );
                 ExitCode::SUCCESS
             }
             Ok(m) => {

@@ -5,8 +5,9 @@ use std::sync::Arc;
 
 /// Logs to stderr (`RUST_LOG` filters; default `info`, Zenoh at `warn`).
 pub fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn"));
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn")
+    });
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
@@ -55,7 +56,7 @@ impl BadMessages {
     /// Counts and logs one refused message.
     pub fn record(&mut self, key: &str, why: &str) {
         self.count += 1;
-        if self.count <= 10 || self.count % 1000 == 0 {
+        if self.count <= 10 || self.count.is_multiple_of(1000) {
             tracing::warn!(key, count = self.count, "refused message: {why}");
         }
     }

@@ -49,10 +49,14 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     let shutdown = Shutdown::install()?;
     let scenario = Scenario::from_path(&cli.scenario)?;
-    let keys = Keys::new(WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?);
+    let keys = Keys::new(WorldName::new(
+        cli.world.clone().unwrap_or_else(|| scenario.name.clone()),
+    )?);
     let (target, start) = match scenario.leader.kind {
         LeaderKind::Robot => {
-            let id = scenario.leader_robot().context("no leader robot in the scenario")?;
+            let id = scenario
+                .leader_robot()
+                .context("no leader robot in the scenario")?;
             let start = scenario.robot_spec(id).map(|r| r.start).unwrap_or_default();
             (keys.robot(RobotId(id), RobotChannel::CmdVel), start)
         }
@@ -79,9 +83,15 @@ fn main() -> Result<()> {
     if teleop {
         let txk = tx.clone();
         std::thread::spawn(move || {
-            eprintln!("teleop: type keys then Enter — w/s forward/back, a/d turn, q/e sideways, x stop");
+            eprintln!(
+                "teleop: type keys then Enter — w/s forward/back, a/d turn, q/e sideways, x stop"
+            );
             let mut line = String::new();
-            while std::io::stdin().read_line(&mut line).map(|n| n > 0).unwrap_or(false) {
+            while std::io::stdin()
+                .read_line(&mut line)
+                .map(|n| n > 0)
+                .unwrap_or(false)
+            {
                 let _ = txk.send(Event::Keys(line.trim_end_matches('\n').to_string()));
                 line.clear();
             }
@@ -93,7 +103,11 @@ fn main() -> Result<()> {
         .congestion_control(CongestionControl::Block)
         .wait()
         .map_err(z)?;
-    let _token = session.liveliness().declare_token(keys.alive_leader()).wait().map_err(z)?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys.alive_leader())
+        .wait()
+        .map_err(z)?;
     tracing::info!(target, teleop, "leader up");
 
     let mut bad = BadMessages::default();
@@ -112,7 +126,10 @@ fn main() -> Result<()> {
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         };
         let mut finished = false;
-        for ev in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
+        for ev in first
+            .into_iter()
+            .chain(std::iter::from_fn(|| rx.try_recv().ok()))
+        {
             match ev {
                 Event::Clock(c) if c.state == RunState::Finished => {
                     tracing::info!(tick = c.tick, "run finished");

@@ -28,7 +28,10 @@ impl Script {
             pieces.push((0, [0.0; 3]));
         }
         for s in &segments {
-            pieces.push(((t / dt).round() as u64, [s.vx_m_s, s.vy_m_s, s.yaw_rate_rad_s]));
+            pieces.push((
+                (t / dt).round() as u64,
+                [s.vx_m_s, s.vy_m_s, s.yaw_rate_rad_s],
+            ));
             t += s.duration_s;
         }
         Self {
@@ -92,7 +95,8 @@ fn waypoint_segments(spec: &LeaderSpec, start: Pose2) -> Vec<VelocitySegment> {
             continue;
         }
         let heading = dy.atan2(dx);
-        let turn = (heading - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let turn = (heading - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
         if turn.abs() > 1e-6 {
             out.push(VelocitySegment {
                 duration_s: turn.abs() / spec.waypoint_yaw_rate_rad_s,
@@ -141,8 +145,14 @@ mod tests {
         assert_eq!(s.at(1000), [0.0; 3]);
         let w = s.windows(700, 100);
         assert_eq!(w.len(), 2);
-        assert_eq!((w[0].from_tick, w[0].until_tick, w[0].vx_m_s), (700, 750, 0.2));
-        assert_eq!((w[1].from_tick, w[1].until_tick, w[1].yaw_rate_rad_s), (750, 800, 0.3));
+        assert_eq!(
+            (w[0].from_tick, w[0].until_tick, w[0].vx_m_s),
+            (700, 750, 0.2)
+        );
+        assert_eq!(
+            (w[1].from_tick, w[1].until_tick, w[1].yaw_rate_rad_s),
+            (750, 800, 0.3)
+        );
     }
 
     #[test]

@@ -84,7 +84,10 @@ impl std::str::FromStr for RobotId {
     type Err = IdError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         // Reject signs and leading zeros so that a key chunk maps to exactly one id.
-        if s.is_empty() || (s.len() > 1 && s.starts_with('0')) || !s.bytes().all(|b| b.is_ascii_digit()) {
+        if s.is_empty()
+            || (s.len() > 1 && s.starts_with('0'))
+            || !s.bytes().all(|b| b.is_ascii_digit())
+        {
             return Err(IdError::Robot(s.to_string()));
         }
         s.parse::<u16>()

@@ -122,7 +122,9 @@ impl Keys {
 
     /// Parses a ground-truth key of this world.
     pub fn parse_ground_truth(&self, key: &str) -> Option<RobotId> {
-        let rest = key.strip_prefix(&self.prefix())?.strip_prefix("/diag/robot/")?;
+        let rest = key
+            .strip_prefix(&self.prefix())?
+            .strip_prefix("/diag/robot/")?;
         rest.strip_suffix("/ground_truth")?.parse().ok()
     }
 
@@ -182,15 +184,24 @@ mod tests {
                 assert_eq!(k.parse_robot(&key), Some((RobotId(id), ch)), "{key}");
             }
         }
-        assert_eq!(k.robot(RobotId(3), RobotChannel::Sensors), "pacc/w1/robot/3/sensors");
-        assert_eq!(k.every_robot(RobotChannel::Command), "pacc/w1/robot/*/command");
+        assert_eq!(
+            k.robot(RobotId(3), RobotChannel::Sensors),
+            "pacc/w1/robot/3/sensors"
+        );
+        assert_eq!(
+            k.every_robot(RobotChannel::Command),
+            "pacc/w1/robot/*/command"
+        );
     }
 
     #[test]
     fn foreign_and_malformed_keys_are_refused() {
         let k = keys();
         let other = Keys::new(WorldName::new("w2").unwrap());
-        assert_eq!(k.parse_robot(&other.robot(RobotId(1), RobotChannel::Command)), None);
+        assert_eq!(
+            k.parse_robot(&other.robot(RobotId(1), RobotChannel::Command)),
+            None
+        );
         for bad in [
             "pacc/w1/robot/x/command",
             "pacc/w1/robot/1/unknown",
@@ -206,9 +217,15 @@ mod tests {
     #[test]
     fn liveliness_and_diag_keys_parse() {
         let k = keys();
-        assert_eq!(k.parse_alive_agent(&k.alive_agent(RobotId(4))), Some(RobotId(4)));
+        assert_eq!(
+            k.parse_alive_agent(&k.alive_agent(RobotId(4))),
+            Some(RobotId(4))
+        );
         assert_eq!(k.parse_alive_agent(&k.alive_sim()), None);
-        assert_eq!(k.parse_ground_truth(&k.ground_truth(RobotId(2))), Some(RobotId(2)));
+        assert_eq!(
+            k.parse_ground_truth(&k.ground_truth(RobotId(2))),
+            Some(RobotId(2))
+        );
         assert_eq!(k.alive_sim(), "pacc/w1/alive/sim");
         assert_eq!(k.clock(), "pacc/w1/clock");
     }

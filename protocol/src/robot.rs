@@ -182,14 +182,22 @@ impl RobotDescription {
         }
         for (i, lim) in self.torque_limit_nm.iter().enumerate() {
             if !(lim.is_finite() && *lim > 0.0) {
-                return Err((format!("{prefix}.torque_limit_nm[{i}]"), format!("{lim} (must be > 0)")));
+                return Err((
+                    format!("{prefix}.torque_limit_nm[{i}]"),
+                    format!("{lim} (must be > 0)"),
+                ));
             }
         }
         for (i, [lo, hi]) in self.joint_range_rad.iter().enumerate() {
-            if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less) || !(lo..=hi).contains(&&self.home_q_rad[i]) {
+            if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less)
+                || !(lo..=hi).contains(&&self.home_q_rad[i])
+            {
                 return Err((
                     format!("{prefix}.joint_range_rad[{i}]"),
-                    format!("[{lo}, {hi}] (must be increasing and hold home_q_rad[{i}] = {})", self.home_q_rad[i]),
+                    format!(
+                        "[{lo}, {hi}] (must be increasing and hold home_q_rad[{i}] = {})",
+                        self.home_q_rad[i]
+                    ),
                 ));
             }
         }
@@ -262,7 +270,9 @@ impl ArmDescription {
         let e_bc = abc - std::f64::consts::FRAC_PI_2;
         let e_cd = e_bc + (std::f64::consts::PI - bcd);
         let e_de = e_cd + cde - std::f64::consts::PI;
-        let step = |p: [f64; 3], len: f64, elev: f64| [p[0] + len * elev.cos(), 0.0, p[2] + len * elev.sin()];
+        let step = |p: [f64; 3], len: f64, elev: f64| {
+            [p[0] + len * elev.cos(), 0.0, p[2] + len * elev.sin()]
+        };
         let c = step(b, bc, e_bc);
         let d = step(c, cd, e_cd);
         let e = step(d, de, e_de);
@@ -273,27 +283,42 @@ impl ArmDescription {
     pub fn validate(&self, prefix: &str) -> Result<(), (String, String)> {
         for (i, v) in self.segment_m.iter().enumerate() {
             if !(v.is_finite() && *v > 0.0) {
-                return Err((format!("{prefix}.segment_m[{i}]"), format!("{v} (must be > 0)")));
+                return Err((
+                    format!("{prefix}.segment_m[{i}]"),
+                    format!("{v} (must be > 0)"),
+                ));
             }
         }
         for (i, v) in self.link_mass_kg.iter().enumerate() {
             if !(v.is_finite() && *v > 0.0) {
-                return Err((format!("{prefix}.link_mass_kg[{i}]"), format!("{v} (must be > 0)")));
+                return Err((
+                    format!("{prefix}.link_mass_kg[{i}]"),
+                    format!("{v} (must be > 0)"),
+                ));
             }
         }
         for (i, v) in self.stiffness_nm_per_rad.iter().enumerate() {
             if !(v.is_finite() && *v > 0.0) {
-                return Err((format!("{prefix}.stiffness_nm_per_rad[{i}]"), format!("{v} (must be > 0)")));
+                return Err((
+                    format!("{prefix}.stiffness_nm_per_rad[{i}]"),
+                    format!("{v} (must be > 0)"),
+                ));
             }
         }
         for (i, v) in self.damping_nm_s_per_rad.iter().enumerate() {
             if !(v.is_finite() && *v >= 0.0) {
-                return Err((format!("{prefix}.damping_nm_s_per_rad[{i}]"), format!("{v} (must be >= 0)")));
+                return Err((
+                    format!("{prefix}.damping_nm_s_per_rad[{i}]"),
+                    format!("{v} (must be >= 0)"),
+                ));
             }
         }
         for (i, [lo, hi]) in self.joint_range_rad.iter().enumerate() {
             if lo.partial_cmp(hi) != Some(std::cmp::Ordering::Less) {
-                return Err((format!("{prefix}.joint_range_rad[{i}]"), format!("[{lo}, {hi}] (must be increasing)")));
+                return Err((
+                    format!("{prefix}.joint_range_rad[{i}]"),
+                    format!("[{lo}, {hi}] (must be increasing)"),
+                ));
             }
         }
         Ok(())
@@ -321,7 +346,12 @@ mod tests {
         assert!(e[2].abs() < 0.02, "tip height {}", e[2]);
         let de = ((e[0] - d[0]).powi(2) + (e[2] - d[2]).powi(2)).sqrt();
         assert!((de - 0.277).abs() < 1e-12);
-        assert!((e[0] - d[0]).abs() < 0.03, "DE not hanging: {:?} -> {:?}", d, e);
+        assert!(
+            (e[0] - d[0]).abs() < 0.03,
+            "DE not hanging: {:?} -> {:?}",
+            d,
+            e
+        );
         assert!((arm.mass_kg() - 1.283).abs() < 1e-9);
     }
 }

@@ -424,7 +424,10 @@ impl Scenario {
         positive("duration_s", self.duration_s)?;
         positive("physics_dt_s", self.physics_dt_s)?;
         if self.physics_dt_s > 0.01 {
-            return Err(invalid("physics_dt_s", format!("{} (at most 0.01 s)", self.physics_dt_s)));
+            return Err(invalid(
+                "physics_dt_s",
+                format!("{} (at most 0.01 s)", self.physics_dt_s),
+            ));
         }
         positive("control_dt_s", self.control_dt_s)?;
         let ratio = self.control_dt_s / self.physics_dt_s;
@@ -451,9 +454,16 @@ impl Scenario {
                     format!("{} (duplicate of robots[{j}].id)", r.id),
                 ));
             }
-            for (name, v) in [("x_m", r.start.x_m), ("y_m", r.start.y_m), ("yaw_rad", r.start.yaw_rad)] {
+            for (name, v) in [
+                ("x_m", r.start.x_m),
+                ("y_m", r.start.y_m),
+                ("yaw_rad", r.start.yaw_rad),
+            ] {
                 if !v.is_finite() {
-                    return Err(invalid(format!("robots[{i}].start.{name}"), format!("{v} (must be finite)")));
+                    return Err(invalid(
+                        format!("robots[{i}].start.{name}"),
+                        format!("{v} (must be finite)"),
+                    ));
                 }
             }
             for (j, o) in self.robots[..i].iter().enumerate() {
@@ -461,12 +471,18 @@ impl Scenario {
                 if d < 0.8 {
                     return Err(invalid(
                         format!("robots[{i}].start"),
-                        format!("{d:.2} m from robots[{j}] (robots must start at least 0.8 m apart)"),
+                        format!(
+                            "{d:.2} m from robots[{j}] (robots must start at least 0.8 m apart)"
+                        ),
                     ));
                 }
             }
         }
-        let leaders: Vec<&RobotSpec> = self.robots.iter().filter(|r| r.role == Role::Leader).collect();
+        let leaders: Vec<&RobotSpec> = self
+            .robots
+            .iter()
+            .filter(|r| r.role == Role::Leader)
+            .collect();
         match self.leader.kind {
             LeaderKind::Robot => {
                 if leaders.len() != 1 {
@@ -492,7 +508,10 @@ impl Scenario {
                     ));
                 }
                 if let Some(id) = self.leader.robot {
-                    return Err(invalid("leader.robot", format!("{id} (must be absent when the human leads)")));
+                    return Err(invalid(
+                        "leader.robot",
+                        format!("{id} (must be absent when the human leads)"),
+                    ));
                 }
             }
         }
@@ -504,22 +523,37 @@ impl Scenario {
                 ("yaw_rate_rad_s", s.yaw_rate_rad_s, 1.5),
             ] {
                 if !(v.is_finite() && v.abs() <= lim) {
-                    return Err(invalid(format!("leader.segments[{i}].{name}"), format!("{v} (|value| <= {lim})")));
+                    return Err(invalid(
+                        format!("leader.segments[{i}].{name}"),
+                        format!("{v} (|value| <= {lim})"),
+                    ));
                 }
             }
         }
         if !self.leader.segments.is_empty() && !self.leader.waypoints.is_empty() {
-            return Err(invalid("leader.waypoints", "given together with leader.segments (use one)"));
+            return Err(invalid(
+                "leader.waypoints",
+                "given together with leader.segments (use one)",
+            ));
         }
         for (i, w) in self.leader.waypoints.iter().enumerate() {
             if !(w.x_m.is_finite() && w.y_m.is_finite()) {
-                return Err(invalid(format!("leader.waypoints[{i}]"), "non-finite coordinate"));
+                return Err(invalid(
+                    format!("leader.waypoints[{i}]"),
+                    "non-finite coordinate",
+                ));
             }
         }
         positive("leader.waypoint_speed_m_s", self.leader.waypoint_speed_m_s)?;
-        positive("leader.waypoint_yaw_rate_rad_s", self.leader.waypoint_yaw_rate_rad_s)?;
+        positive(
+            "leader.waypoint_yaw_rate_rad_s",
+            self.leader.waypoint_yaw_rate_rad_s,
+        )?;
         if !(self.leader.start_delay_s.is_finite() && self.leader.start_delay_s >= 0.0) {
-            return Err(invalid("leader.start_delay_s", format!("{} (must be >= 0)", self.leader.start_delay_s)));
+            return Err(invalid(
+                "leader.start_delay_s",
+                format!("{} (must be >= 0)", self.leader.start_delay_s),
+            ));
         }
 
         let carriers = self.robots.len() + usize::from(self.leader.kind == LeaderKind::Human);
@@ -531,40 +565,72 @@ impl Scenario {
                     positive("payload.length_m", *l)?;
                 }
                 if carriers < 2 {
-                    return Err(invalid("payload.kind", "\"rigid_bar\" needs two carriers (robots or the human)"));
+                    return Err(invalid(
+                        "payload.kind",
+                        "\"rigid_bar\" needs two carriers (robots or the human)",
+                    ));
                 }
             }
-            Payload::Rope { mass_kg, rope_length_m } => {
+            Payload::Rope {
+                mass_kg,
+                rope_length_m,
+            } => {
                 positive("payload.mass_kg", *mass_kg)?;
                 positive("payload.rope_length_m", *rope_length_m)?;
                 if carriers < 2 {
-                    return Err(invalid("payload.kind", "\"rope\" needs two carriers (robots or the human)"));
+                    return Err(invalid(
+                        "payload.kind",
+                        "\"rope\" needs two carriers (robots or the human)",
+                    ));
                 }
             }
         }
         if self.leader.kind == LeaderKind::Human && self.payload == Payload::None {
-            return Err(invalid("payload.kind", "\"none\" but the human leads: the human leads through the payload"));
+            return Err(invalid(
+                "payload.kind",
+                "\"none\" but the human leads: the human leads through the payload",
+            ));
         }
         match &self.terrain {
             Terrain::Flat | Terrain::Circuit => {}
             Terrain::Stairs { start_x_m } => finite("terrain.start_x_m", *start_x_m)?,
-            Terrain::Rocks { start_x_m, length_m, max_height_m } => {
+            Terrain::Rocks {
+                start_x_m,
+                length_m,
+                max_height_m,
+            } => {
                 finite("terrain.start_x_m", *start_x_m)?;
                 positive("terrain.length_m", *length_m)?;
                 positive("terrain.max_height_m", *max_height_m)?;
                 if *max_height_m > 0.15 {
-                    return Err(invalid("terrain.max_height_m", format!("{max_height_m} (at most 0.15 m)")));
+                    return Err(invalid(
+                        "terrain.max_height_m",
+                        format!("{max_height_m} (at most 0.15 m)"),
+                    ));
                 }
             }
         }
-        positive("controller.stand_kp_nm_per_rad", self.controller.stand_kp_nm_per_rad)?;
-        if !(self.controller.stand_kd_nm_s_per_rad.is_finite() && self.controller.stand_kd_nm_s_per_rad >= 0.0) {
-            return Err(invalid("controller.stand_kd_nm_s_per_rad", format!("{} (must be >= 0)", self.controller.stand_kd_nm_s_per_rad)));
+        positive(
+            "controller.stand_kp_nm_per_rad",
+            self.controller.stand_kp_nm_per_rad,
+        )?;
+        if !(self.controller.stand_kd_nm_s_per_rad.is_finite()
+            && self.controller.stand_kd_nm_s_per_rad >= 0.0)
+        {
+            return Err(invalid(
+                "controller.stand_kd_nm_s_per_rad",
+                format!("{} (must be >= 0)", self.controller.stand_kd_nm_s_per_rad),
+            ));
         }
         if self.controller.telemetry_every_ticks == 0 {
-            return Err(invalid("controller.telemetry_every_ticks", "0 (must be >= 1)"));
+            return Err(invalid(
+                "controller.telemetry_every_ticks",
+                "0 (must be >= 1)",
+            ));
         }
-        self.robot.validate("robot").map_err(|(f, v)| invalid(f, v))?;
+        self.robot
+            .validate("robot")
+            .map_err(|(f, v)| invalid(f, v))?;
         self.arm.validate("arm").map_err(|(f, v)| invalid(f, v))?;
         Ok(())
     }
@@ -622,13 +688,30 @@ start = { x_m = -1.2 }
 
     #[test]
     fn bad_values_name_their_field() {
-        assert_eq!(field_of(&BASE.replace("duration_s = 2.0", "duration_s = -1.0")), "duration_s");
-        assert_eq!(field_of(&BASE.replace("duration_s = 2.0", "duration_s = 2.0\ncontrol_dt_s = 0.0025")), "control_dt_s");
-        assert_eq!(field_of(&BASE.replace("id = 1", "id = 0")), "robots[1].id");
-        assert_eq!(field_of(&BASE.replace("x_m = -1.2", "x_m = -0.3")), "robots[1].start");
-        assert_eq!(field_of(&BASE.replace("role = \"follower\"", "role = \"leader\"")), "robots[].role");
         assert_eq!(
-            field_of(&format!("{BASE}[payload]\nkind = \"rigid_bar\"\nmass_kg = 0.0\n")),
+            field_of(&BASE.replace("duration_s = 2.0", "duration_s = -1.0")),
+            "duration_s"
+        );
+        assert_eq!(
+            field_of(&BASE.replace(
+                "duration_s = 2.0",
+                "duration_s = 2.0\ncontrol_dt_s = 0.0025"
+            )),
+            "control_dt_s"
+        );
+        assert_eq!(field_of(&BASE.replace("id = 1", "id = 0")), "robots[1].id");
+        assert_eq!(
+            field_of(&BASE.replace("x_m = -1.2", "x_m = -0.3")),
+            "robots[1].start"
+        );
+        assert_eq!(
+            field_of(&BASE.replace("role = \"follower\"", "role = \"leader\"")),
+            "robots[].role"
+        );
+        assert_eq!(
+            field_of(&format!(
+                "{BASE}[payload]\nkind = \"rigid_bar\"\nmass_kg = 0.0\n"
+            )),
             "payload.mass_kg"
         );
         assert_eq!(
@@ -636,11 +719,19 @@ start = { x_m = -1.2 }
             "leader.robot"
         );
         assert_eq!(
-            field_of(&format!("{BASE}[[leader.segments]]\nduration_s = 1.0\nvx_m_s = 5.0\n")),
+            field_of(&format!(
+                "{BASE}[[leader.segments]]\nduration_s = 1.0\nvx_m_s = 5.0\n"
+            )),
             "leader.segments[0].vx_m_s"
         );
-        assert_eq!(field_of(&format!("{BASE}[robot]\nthigh_length_m = 0.0\n")), "robot.thigh_length_m");
-        assert_eq!(field_of(&format!("{BASE}[arm]\nsegment_m = [0.1, 0.1, -0.2, 0.2]\n")), "arm.segment_m[2]");
+        assert_eq!(
+            field_of(&format!("{BASE}[robot]\nthigh_length_m = 0.0\n")),
+            "robot.thigh_length_m"
+        );
+        assert_eq!(
+            field_of(&format!("{BASE}[arm]\nsegment_m = [0.1, 0.1, -0.2, 0.2]\n")),
+            "arm.segment_m[2]"
+        );
         assert_eq!(
             field_of(&format!("{BASE}[terrain]\nkind = \"rocks\"\nstart_x_m = 1.0\nlength_m = 2.0\nmax_height_m = 0.5\n")),
             "terrain.max_height_m"
@@ -650,14 +741,29 @@ start = { x_m = -1.2 }
     #[test]
     fn unknown_fields_and_variants_are_parse_errors_naming_the_key() {
         for (text, needle) in [
-            (BASE.replace("duration_s = 2.0", "duration_s = 2.0\ncolour = 3"), "colour"),
-            (BASE.replace("duration_s = 2.0", "duration_s = 2.0\nstep_mode = \"sometimes\""), "sometimes"),
+            (
+                BASE.replace("duration_s = 2.0", "duration_s = 2.0\ncolour = 3"),
+                "colour",
+            ),
+            (
+                BASE.replace(
+                    "duration_s = 2.0",
+                    "duration_s = 2.0\nstep_mode = \"sometimes\"",
+                ),
+                "sometimes",
+            ),
             (format!("{BASE}[payload]\nkind = \"piano\"\n"), "piano"),
-            (BASE.replace("duration_s = 2.0", "duration_s = \"long\""), "duration_s"),
+            (
+                BASE.replace("duration_s = 2.0", "duration_s = \"long\""),
+                "duration_s",
+            ),
         ] {
             let err = Scenario::from_toml(&text).unwrap_err();
             assert!(matches!(err, ScenarioError::Parse(_)), "{err}");
-            assert!(err.to_string().contains(needle), "{err} does not mention {needle}");
+            assert!(
+                err.to_string().contains(needle),
+                "{err} does not mention {needle}"
+            );
         }
     }
 

@@ -9,7 +9,13 @@ fn main() {
     let path = std::env::args()
         .skip(1)
         .find(|a| a.ends_with(".toml"))
-        .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../deploy/scenarios/stand.toml").to_string());
+        .unwrap_or_else(|| {
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../deploy/scenarios/stand.toml"
+            )
+            .to_string()
+        });
     let scenario = Scenario::from_path(&path).expect("scenario");
     let ticks = 2500u64;
     let mut rates = Vec::new();

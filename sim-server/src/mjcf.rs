@@ -52,7 +52,10 @@ pub fn world_xml(s: &Scenario) -> Result<String, WorldError> {
         r#"<option timestep="{}" integrator="implicitfast" gravity="0 0 -9.81"/>"#,
         s.physics_dt_s
     );
-    let _ = writeln!(x, r#"<visual><global offwidth="1280" offheight="720"/></visual>"#);
+    let _ = writeln!(
+        x,
+        r#"<visual><global offwidth="1280" offheight="720"/></visual>"#
+    );
     let _ = writeln!(
         x,
         r#"<default>
@@ -70,7 +73,10 @@ pub fn world_xml(s: &Scenario) -> Result<String, WorldError> {
 </asset>"#
     );
     let _ = writeln!(x, "<worldbody>");
-    let _ = writeln!(x, r#"<light directional="true" diffuse="0.7 0.7 0.7" pos="0 0 5" dir="0 0 -1"/>"#);
+    let _ = writeln!(
+        x,
+        r#"<light directional="true" diffuse="0.7 0.7 0.7" pos="0 0 5" dir="0 0 -1"/>"#
+    );
     let _ = writeln!(
         x,
         r#"<geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="{} 0.005 0.0001"/>"#,
@@ -110,7 +116,10 @@ pub fn world_xml(s: &Scenario) -> Result<String, WorldError> {
 fn robot_xml(x: &mut String, spec: &RobotSpec, r: &RobotDescription, arm: &ArmDescription) {
     let n = Names::new(RobotId(spec.id));
     let z0 = r.home_base_height_m() + START_CLEARANCE_M;
-    let (c, s) = ((spec.start.yaw_rad / 2.0).cos(), (spec.start.yaw_rad / 2.0).sin());
+    let (c, s) = (
+        (spec.start.yaw_rad / 2.0).cos(),
+        (spec.start.yaw_rad / 2.0).sin(),
+    );
     let _ = writeln!(
         x,
         r#"<body name="{}" pos="{} {} {}" quat="{} 0 0 {}">"#,
@@ -131,7 +140,12 @@ fn robot_xml(x: &mut String, spec: &RobotSpec, r: &RobotDescription, arm: &ArmDe
     let _ = writeln!(x, r#"<site name="{}" pos="0 0 0" size="0.01"/>"#, n.imu());
     for leg in 0..4 {
         let (sx, sy) = (leg_sign_x(leg), leg_sign_y(leg));
-        let _ = writeln!(x, r#"<body name="{}" pos="{}">"#, n.leg_body(leg, 0), v3(r.hip_position(leg)));
+        let _ = writeln!(
+            x,
+            r#"<body name="{}" pos="{}">"#,
+            n.leg_body(leg, 0),
+            v3(r.hip_position(leg))
+        );
         inertial(x, &r.hip, sx, sy);
         let [lo, hi] = r.joint_range_rad[0];
         let _ = writeln!(
@@ -144,7 +158,12 @@ fn robot_xml(x: &mut String, spec: &RobotSpec, r: &RobotDescription, arm: &ArmDe
             r#"<geom class="link" type="cylinder" size="0.045 0.02" pos="0 {} 0" quat="0.7071068 0.7071068 0 0"/>"#,
             sy * r.thigh_offset_y_m * 0.5
         );
-        let _ = writeln!(x, r#"<body name="{}" pos="0 {} 0">"#, n.leg_body(leg, 1), sy * r.thigh_offset_y_m);
+        let _ = writeln!(
+            x,
+            r#"<body name="{}" pos="0 {} 0">"#,
+            n.leg_body(leg, 1),
+            sy * r.thigh_offset_y_m
+        );
         inertial(x, &r.thigh, 1.0, sy);
         let [lo, hi] = r.joint_range_rad[1];
         let _ = writeln!(
@@ -157,7 +176,12 @@ fn robot_xml(x: &mut String, spec: &RobotSpec, r: &RobotDescription, arm: &ArmDe
             r#"<geom class="link" type="capsule" size="0.02" fromto="0 0 0 0 0 {}"/>"#,
             -r.thigh_length_m
         );
-        let _ = writeln!(x, r#"<body name="{}" pos="0 0 {}">"#, n.leg_body(leg, 2), -r.thigh_length_m);
+        let _ = writeln!(
+            x,
+            r#"<body name="{}" pos="0 0 {}">"#,
+            n.leg_body(leg, 2),
+            -r.thigh_length_m
+        );
         inertial(x, &r.calf, 1.0, 1.0);
         let [lo, hi] = r.joint_range_rad[2];
         let _ = writeln!(
@@ -199,7 +223,12 @@ fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription) {
     };
     let sub = |p: [f64; 3], q: [f64; 3]| [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
     // Base link (fixed to the trunk): the post AB.
-    let _ = writeln!(x, r#"<body name="{}" pos="{}" quat="{quat}">"#, n.arm_body(0), v3(pos));
+    let _ = writeln!(
+        x,
+        r#"<body name="{}" pos="{}" quat="{quat}">"#,
+        n.arm_body(0),
+        v3(pos)
+    );
     let _ = writeln!(
         x,
         r#"<geom class="arm" type="capsule" size="0.012" fromto="{} {}" mass="{}"/>"#,
@@ -228,7 +257,12 @@ fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription) {
         arm.link_mass_kg[1]
     );
     // Second link: joint 2 (pitch) at C, spans C→D.
-    let _ = writeln!(x, r#"<body name="{}" pos="{}">"#, n.arm_body(2), v3(sub(c, b)));
+    let _ = writeln!(
+        x,
+        r#"<body name="{}" pos="{}">"#,
+        n.arm_body(2),
+        v3(sub(c, b))
+    );
     joint(x, 1, "0 1 0");
     let _ = writeln!(
         x,
@@ -237,7 +271,12 @@ fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription) {
         arm.link_mass_kg[2]
     );
     // Third link (the pendulum): joint 3 (pitch) at D, spans D→E, hook at E.
-    let _ = writeln!(x, r#"<body name="{}" pos="{}">"#, n.arm_body(3), v3(sub(d, c)));
+    let _ = writeln!(
+        x,
+        r#"<body name="{}" pos="{}">"#,
+        n.arm_body(3),
+        v3(sub(d, c))
+    );
     joint(x, 2, "0 1 0");
     let _ = writeln!(
         x,
@@ -245,7 +284,12 @@ fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription) {
         v3(sub(e, d)),
         arm.link_mass_kg[3]
     );
-    let _ = writeln!(x, r#"<site name="{}" pos="{}" size="0.015" rgba="1 0 0 1"/>"#, n.hook(), v3(sub(e, d)));
+    let _ = writeln!(
+        x,
+        r#"<site name="{}" pos="{}" size="0.015" rgba="1 0 0 1"/>"#,
+        n.hook(),
+        v3(sub(e, d))
+    );
     let _ = writeln!(x, "</body></body></body></body>");
 }
 
@@ -254,23 +298,60 @@ pub fn sensors_xml(x: &mut String, n: Names) {
     for leg in 0..4 {
         for link in 0..3 {
             let j = n.leg_joint(leg, link);
-            let _ = writeln!(x, r#"<jointpos name="{}" joint="{j}"/>"#, n.sensor(&format!("q_{leg}_{link}")));
-            let _ = writeln!(x, r#"<jointvel name="{}" joint="{j}"/>"#, n.sensor(&format!("dq_{leg}_{link}")));
+            let _ = writeln!(
+                x,
+                r#"<jointpos name="{}" joint="{j}"/>"#,
+                n.sensor(&format!("q_{leg}_{link}"))
+            );
+            let _ = writeln!(
+                x,
+                r#"<jointvel name="{}" joint="{j}"/>"#,
+                n.sensor(&format!("dq_{leg}_{link}"))
+            );
         }
     }
     for j in 0..3 {
         let joint = n.arm_joint(j);
-        let _ = writeln!(x, r#"<jointpos name="{}" joint="{joint}"/>"#, n.sensor(&format!("arm_q_{j}")));
-        let _ = writeln!(x, r#"<jointvel name="{}" joint="{joint}"/>"#, n.sensor(&format!("arm_dq_{j}")));
+        let _ = writeln!(
+            x,
+            r#"<jointpos name="{}" joint="{joint}"/>"#,
+            n.sensor(&format!("arm_q_{j}"))
+        );
+        let _ = writeln!(
+            x,
+            r#"<jointvel name="{}" joint="{joint}"/>"#,
+            n.sensor(&format!("arm_dq_{j}"))
+        );
     }
     let imu = n.imu();
-    let _ = writeln!(x, r#"<framequat name="{}" objtype="site" objname="{imu}"/>"#, n.sensor("quat"));
+    let _ = writeln!(
+        x,
+        r#"<framequat name="{}" objtype="site" objname="{imu}"/>"#,
+        n.sensor("quat")
+    );
     let _ = writeln!(x, r#"<gyro name="{}" site="{imu}"/>"#, n.sensor("gyro"));
-    let _ = writeln!(x, r#"<accelerometer name="{}" site="{imu}"/>"#, n.sensor("accel"));
-    let _ = writeln!(x, r#"<framepos name="{}" objtype="site" objname="{imu}"/>"#, n.sensor("pos"));
-    let _ = writeln!(x, r#"<framelinvel name="{}" objtype="site" objname="{imu}"/>"#, n.sensor("linvel"));
+    let _ = writeln!(
+        x,
+        r#"<accelerometer name="{}" site="{imu}"/>"#,
+        n.sensor("accel")
+    );
+    let _ = writeln!(
+        x,
+        r#"<framepos name="{}" objtype="site" objname="{imu}"/>"#,
+        n.sensor("pos")
+    );
+    let _ = writeln!(
+        x,
+        r#"<framelinvel name="{}" objtype="site" objname="{imu}"/>"#,
+        n.sensor("linvel")
+    );
     for leg in 0..4 {
-        let _ = writeln!(x, r#"<touch name="{}" site="{}"/>"#, n.sensor(&format!("touch_{leg}")), n.foot_site(leg));
+        let _ = writeln!(
+            x,
+            r#"<touch name="{}" site="{}"/>"#,
+            n.sensor(&format!("touch_{leg}")),
+            n.foot_site(leg)
+        );
     }
 }
 
@@ -294,8 +375,14 @@ mod tests {
             assert!(xml.contains(&format!("name=\"{id}arm_joint3\"")));
             assert!(xml.contains(&format!("name=\"{id}hook\"")));
         }
-        assert!(xml.contains("stiffness=\"8.47\""), "Table II stiffness missing");
-        assert!(xml.contains("ctrlrange=\"-44.4 44.4\""), "calf torque limit missing");
+        assert!(
+            xml.contains("stiffness=\"8.47\""),
+            "Table II stiffness missing"
+        );
+        assert!(
+            xml.contains("ctrlrange=\"-44.4 44.4\""),
+            "calf torque limit missing"
+        );
     }
 
     #[test]

@@ -70,7 +70,11 @@ pub fn run(
             };
             let event = match decode::<JointCommand>(&sample.payload().to_bytes()) {
                 Err(e) => Event::Bad(Some(id), key, e.to_string()),
-                Ok(c) if c.robot != id => Event::Bad(Some(id), key, format!("robot {} on robot {id}'s key", c.robot)),
+                Ok(c) if c.robot != id => Event::Bad(
+                    Some(id),
+                    key,
+                    format!("robot {} on robot {id}'s key", c.robot),
+                ),
                 Ok(c) => match c.validate() {
                     Err(e) => Event::Bad(Some(id), key, e),
                     Ok(()) => Event::Command(id, c),
@@ -117,8 +121,16 @@ pub fn run(
                 .wait()
                 .map_err(z)?,
         );
-        truth_pubs.push(session.declare_publisher(keys.ground_truth(id)).wait().map_err(z)?);
-        let role = scenario.robot_spec(id.0).map(|r| r.role).context("robot missing from scenario")?;
+        truth_pubs.push(
+            session
+                .declare_publisher(keys.ground_truth(id))
+                .wait()
+                .map_err(z)?,
+        );
+        let role = scenario
+            .robot_spec(id.0)
+            .map(|r| r.role)
+            .context("robot missing from scenario")?;
         slots.push(RobotSlot {
             id,
             stats: StatsAccumulator::new(id, role),
@@ -128,8 +140,16 @@ pub fn run(
         });
     }
     let index: HashMap<RobotId, usize> = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
-    let clock_pub = session.declare_publisher(keys.clock()).congestion_control(block).wait().map_err(z)?;
-    let _token = session.liveliness().declare_token(keys.alive_sim()).wait().map_err(z)?;
+    let clock_pub = session
+        .declare_publisher(keys.clock())
+        .congestion_control(block)
+        .wait()
+        .map_err(z)?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys.alive_sim())
+        .wait()
+        .map_err(z)?;
 
     let total = scenario.total_ticks();
     let clock = |tick: u64, state: RunState| Clock {
@@ -144,34 +164,38 @@ pub fn run(
     let mut bad_log = BadMessages::default();
     let mut leader_live = false;
 
-    let mut handle = |event: Event, slots: &mut Vec<RobotSlot>, leader_live: &mut bool, tick: u64| match event {
-        Event::Command(id, c) => {
-            if let Some(&i) = index.get(&id) {
-                if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
-                    slots[i].pending = Some(c.clone());
+    let mut handle =
+        |event: Event, slots: &mut Vec<RobotSlot>, leader_live: &mut bool, tick: u64| match event {
+            Event::Command(id, c) => {
+                if let Some(&i) = index.get(&id) {
+                    if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
+                        slots[i].pending = Some(c.clone());
+                    }
+                    slots[i].last = Some((c, Instant::now()));
+                } else {
+                    unattributed.record(
+                        &keys.robot(id, RobotChannel::Command),
+                        "robot not in the scenario",
+                    );
                 }
-                slots[i].last = Some((c, Instant::now()));
-            } else {
-                unattributed.record(&keys.robot(id, RobotChannel::Command), "robot not in the scenario");
             }
-        }
-        Event::Bad(id, key, why) => {
-            match id.and_then(|id| index.get(&id)) {
-                Some(&i) => slots[i].stats.bad_messages += 1,
-                None => unattributed.record(&key, &why),
-            }
-            bad_log.record(&key, &why);
-        }
-        Event::AgentAlive(id, up) => {
-            if let Some(&i) = index.get(&id) {
-                if slots[i].live != up {
-                    tracing::info!(robot = %id, "agent {}", if up { "up" } else { "gone" });
+            Event::Bad(id, key, why) => {
+                match id.and_then(|id| index.get(&id)) {
+                    Some(&i) => slots[i].stats.bad_messages += 1,
+                    None => unattributed.record(&key, &why),
                 }
-                slots[i].live = up;
+                bad_log.record(&key, &why);
             }
-        }
-        Event::LeaderAlive(up) => *leader_live = up,
-    };
+            Event::AgentAlive(id, up) => {
+                if let Some(&i) = index.get(&id) {
+                    if slots[i].live != up {
+                        tracing::info!(robot = %id, "agent {}", if up { "up" } else { "gone" });
+                    }
+                    slots[i].live = up;
+                }
+            }
+            Event::LeaderAlive(up) => *leader_live = up,
+        };
 
     // Startup: wait for every agent (and the leader) to be up.
     let deadline = Instant::now() + Duration::from_secs_f64(scenario.startup_timeout_s);
@@ -186,12 +210,23 @@ pub fn run(
             break;
         }
         if Instant::now() > deadline {
-            let missing: Vec<String> = slots.iter().filter(|s| !s.live).map(|s| format!("agent {}", s.id)).collect();
+            let missing: Vec<String> = slots
+                .iter()
+                .filter(|s| !s.live)
+                .map(|s| format!("agent {}", s.id))
+                .collect();
             let mut who = missing.join(", ");
             if options.wait_for_leader && !leader_live {
-                who = if who.is_empty() { "leader".into() } else { format!("{who}, leader") };
+                who = if who.is_empty() {
+                    "leader".into()
+                } else {
+                    format!("{who}, leader")
+                };
             }
-            stop_reason = Some(format!("startup timeout after {} s waiting for {who}", scenario.startup_timeout_s));
+            stop_reason = Some(format!(
+                "startup timeout after {} s waiting for {who}",
+                scenario.startup_timeout_s
+            ));
             break;
         }
         let _ = clock_pub.put(encode(&clock(0, RunState::Waiting))).wait();
@@ -213,10 +248,15 @@ pub fn run(
                 stop_reason = Some("interrupted".into());
                 break;
             }
-            clock_pub.put(encode(&clock(tick, RunState::Running))).wait().map_err(z)?;
+            clock_pub
+                .put(encode(&clock(tick, RunState::Running)))
+                .wait()
+                .map_err(z)?;
             for (i, p) in sensor_pubs.iter().enumerate() {
                 let frame = world.sensor_frame(i, tick);
-                p.put(encode(&SimToAgent::Sensors(frame))).wait().map_err(z)?;
+                p.put(encode(&SimToAgent::Sensors(frame)))
+                    .wait()
+                    .map_err(z)?;
             }
             match scenario.step_mode {
                 StepMode::Lockstep => {
@@ -293,7 +333,7 @@ pub fn run(
             for (i, s) in slots.iter_mut().enumerate() {
                 let pose = world.base_pose(i);
                 s.stats.observe(&pose);
-                if ticks % GROUND_TRUTH_EVERY_TICKS == 0 {
+                if ticks.is_multiple_of(GROUND_TRUTH_EVERY_TICKS) {
                     let gt = GroundTruth {
                         robot: s.id,
                         tick: ticks,
@@ -310,9 +350,15 @@ pub fn run(
     let wall = started.elapsed().as_secs_f64();
     let completed = stop_reason.is_none() && ticks == total;
     let reason = stop_reason.clone().unwrap_or_else(|| "run complete".into());
-    let _ = clock_pub.put(encode(&clock(ticks, RunState::Finished))).wait();
+    let _ = clock_pub
+        .put(encode(&clock(ticks, RunState::Finished)))
+        .wait();
     for p in &sensor_pubs {
-        let _ = p.put(encode(&SimToAgent::Shutdown { reason: reason.clone() })).wait();
+        let _ = p
+            .put(encode(&SimToAgent::Shutdown {
+                reason: reason.clone(),
+            }))
+            .wait();
     }
     let robots: Vec<_> = slots
         .iter()

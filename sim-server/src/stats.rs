@@ -73,7 +73,8 @@ impl StatsAccumulator {
             }
             Some(_) => {
                 let mut d = yaw - self.prev_yaw;
-                d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI;
                 self.yaw_unwrapped += d;
                 self.prev_yaw = yaw;
             }
@@ -100,7 +101,11 @@ impl StatsAccumulator {
             fell: self.fell,
             distance_m: dx.hypot(dy),
             min_base_height_m: if self.n > 0 { self.min_h } else { 0.0 },
-            mean_base_height_m: if self.n > 0 { self.sum_h / self.n as f64 } else { 0.0 },
+            mean_base_height_m: if self.n > 0 {
+                self.sum_h / self.n as f64
+            } else {
+                0.0
+            },
             max_abs_roll_rad: self.max_roll,
             max_abs_pitch_rad: self.max_pitch,
             yaw_change_rad: self.yaw_unwrapped,
@@ -138,8 +143,16 @@ mod tests {
         }
         let r = s.finish(vec![]);
         assert!((r.distance_m - (2.0f64.hypot(0.1))).abs() < 1e-9);
-        assert!((r.lateral_drift_m - 0.1).abs() < 1e-9, "{}", r.lateral_drift_m);
-        assert!((r.yaw_change_rad - 8.0).abs() < 1e-9, "{}", r.yaw_change_rad);
+        assert!(
+            (r.lateral_drift_m - 0.1).abs() < 1e-9,
+            "{}",
+            r.lateral_drift_m
+        );
+        assert!(
+            (r.yaw_change_rad - 8.0).abs() < 1e-9,
+            "{}",
+            r.yaw_change_rad
+        );
         assert!(!r.fell);
         assert!((r.min_base_height_m - 0.33).abs() < 1e-12);
     }

@@ -78,7 +78,9 @@ impl World {
     /// Builds the world of `scenario` and puts every robot in its home pose.
     pub fn new(scenario: &Scenario) -> Result<Self, BuildError> {
         let xml = world_xml(scenario)?;
-        let model = Arc::new(MjModel::from_xml_string(&xml).map_err(|e| BuildError::Compile(e.to_string()))?);
+        let model = Arc::new(
+            MjModel::from_xml_string(&xml).map_err(|e| BuildError::Compile(e.to_string()))?,
+        );
         let mut robots = Vec::new();
         for spec in &scenario.robots {
             robots.push(handles(&model, RobotId(spec.id), scenario)?);
@@ -162,7 +164,10 @@ impl World {
         let r = self.robots[idx].clone();
         let tau: Vec<f64> = {
             let qvel = self.data.qvel();
-            r.leg_dof.iter().map(|d| -kd_nm_s_per_rad * qvel[*d]).collect()
+            r.leg_dof
+                .iter()
+                .map(|d| -kd_nm_s_per_rad * qvel[*d])
+                .collect()
         };
         self.set_torques(idx, &tau);
     }
@@ -200,7 +205,8 @@ impl World {
 
 fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHandles, BuildError> {
     let n = Names::new(id);
-    let find = |ty: MjtObjBase, name: String| model.name_to_id(ty, &name).ok_or(BuildError::Missing(name));
+    let find =
+        |ty: MjtObjBase, name: String| model.name_to_id(ty, &name).ok_or(BuildError::Missing(name));
     let joint = |name: String| find(MjtObjBase::mjOBJ_JOINT, name);
     let sensor = |what: String| -> Result<usize, BuildError> {
         let id = find(MjtObjBase::mjOBJ_SENSOR, n.sensor(&what))?;

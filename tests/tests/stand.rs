@@ -15,7 +15,9 @@ fn stand_run(name: &str) -> Value {
     let scenario = workspace().join("deploy/scenarios/stand.toml");
     let out = out_dir(name);
     let run = pacc_run(&scenario, &out, &["--duration-s", "5"]).expect("pacc run");
-    let metrics = run.metrics.unwrap_or_else(|| panic!("no metrics.json; stderr:\n{}", run.stderr));
+    let metrics = run
+        .metrics
+        .unwrap_or_else(|| panic!("no metrics.json; stderr:\n{}", run.stderr));
     assert_eq!(
         run.code,
         Some(0),
@@ -31,7 +33,11 @@ fn two_robots_stand_for_5_s_and_the_run_is_reproducible() {
     let first = stand_run("stand-a");
     assert_eq!(first["completed"], true);
     assert_eq!(first["step_mode"], "lockstep");
-    assert!((first["sim_time_s"].as_f64().unwrap() - 5.0).abs() < 1e-6, "{}", first["sim_time_s"]);
+    assert!(
+        (first["sim_time_s"].as_f64().unwrap() - 5.0).abs() < 1e-6,
+        "{}",
+        first["sim_time_s"]
+    );
     let processes = first["processes"].as_array().unwrap();
     assert_eq!(processes.len(), 4, "sim + 2 agents + leader: {processes:?}");
     let rs = robots(&first).unwrap();
@@ -40,26 +46,61 @@ fn two_robots_stand_for_5_s_and_the_run_is_reproducible() {
         let id = &r["id"];
         let min_h = r["min_base_height_m"].as_f64().unwrap();
         let mean_h = r["mean_base_height_m"].as_f64().unwrap();
-        assert!((0.32..=0.38).contains(&min_h), "robot {id} min height {min_h}");
-        assert!((0.32..=0.38).contains(&mean_h), "robot {id} mean height {mean_h}");
+        assert!(
+            (0.32..=0.38).contains(&min_h),
+            "robot {id} min height {min_h}"
+        );
+        assert!(
+            (0.32..=0.38).contains(&mean_h),
+            "robot {id} mean height {mean_h}"
+        );
         let final_h = r["final_qpos"][2].as_f64().unwrap();
-        assert!((0.32..=0.38).contains(&final_h), "robot {id} final height {final_h}");
-        assert!(r["max_abs_roll_rad"].as_f64().unwrap() < 0.1, "robot {id} rolled: {r}");
-        assert!(r["max_abs_pitch_rad"].as_f64().unwrap() < 0.1, "robot {id} pitched: {r}");
+        assert!(
+            (0.32..=0.38).contains(&final_h),
+            "robot {id} final height {final_h}"
+        );
+        assert!(
+            r["max_abs_roll_rad"].as_f64().unwrap() < 0.1,
+            "robot {id} rolled: {r}"
+        );
+        assert!(
+            r["max_abs_pitch_rad"].as_f64().unwrap() < 0.1,
+            "robot {id} pitched: {r}"
+        );
         assert_eq!(r["fell"], false, "robot {id}");
         assert_eq!(r["missed_ticks"], 0, "robot {id}");
         assert_eq!(r["bad_messages"], 0, "robot {id}");
-        assert_eq!(r["ticks_answered"], 2500, "robot {id}: every tick answered by its own agent");
-        assert!(r["distance_m"].as_f64().unwrap() < 0.05, "robot {id} wandered: {r}");
+        assert_eq!(
+            r["ticks_answered"], 2500,
+            "robot {id}: every tick answered by its own agent"
+        );
+        assert!(
+            r["distance_m"].as_f64().unwrap() < 0.05,
+            "robot {id} wandered: {r}"
+        );
     }
 
     let second = stand_run("stand-b");
     let (a, b) = (robots(&first).unwrap(), robots(&second).unwrap());
     for (ra, rb) in a.iter().zip(&b) {
-        let qa: Vec<f64> = ra["final_qpos"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-        let qb: Vec<f64> = rb["final_qpos"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let qa: Vec<f64> = ra["final_qpos"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let qb: Vec<f64> = rb["final_qpos"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         assert_eq!(qa.len(), 22);
-        assert_eq!(qa, qb, "robot {}: lockstep runs with the same seed diverged", ra["id"]);
+        assert_eq!(
+            qa, qb,
+            "robot {}: lockstep runs with the same seed diverged",
+            ra["id"]
+        );
     }
 }
 
@@ -73,6 +114,10 @@ fn invalid_scenario_is_refused_naming_the_field() {
     std::fs::write(&bad, text).unwrap();
     let run = pacc_run(&bad, &out, &[]).expect("pacc run");
     assert_eq!(run.code, Some(2), "stderr: {}", run.stderr);
-    assert!(run.stderr.contains("control_dt_s"), "stderr does not name the field: {}", run.stderr);
+    assert!(
+        run.stderr.contains("control_dt_s"),
+        "stderr does not name the field: {}",
+        run.stderr
+    );
     assert!(run.metrics.is_none(), "no run should have happened");
 }
