@@ -93,14 +93,17 @@ impl Agent {
             mode: CommandMode::Torque,
             tau_nm: tau.to_vec(),
         };
-        let telemetry = frame.tick.is_multiple_of(self.telemetry_every).then(|| Telemetry {
-            robot: self.id,
-            tick: frame.tick,
-            sim_time_s: frame.sim_time_s,
-            controller: "stand".into(),
-            cmd_vel: self.cmd_vel,
-            base_height_m: frame.ground_truth.pos_m[2],
-        });
+        let telemetry = frame
+            .tick
+            .is_multiple_of(self.telemetry_every)
+            .then(|| Telemetry {
+                robot: self.id,
+                tick: frame.tick,
+                sim_time_s: frame.sim_time_s,
+                controller: "stand".into(),
+                cmd_vel: self.cmd_vel,
+                base_height_m: frame.ground_truth.pos_m[2],
+            });
         (cmd, telemetry)
     }
 }

@@ -45,6 +45,9 @@ pub struct RunArgs {
     /// A Zenoh configuration file for every process (default: peers on loopback).
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// Loopback port the launcher's Zenoh peer listens on (default: a free one).
+    #[arg(long)]
+    pub port: Option<u16>,
     /// Drive the leader from this terminal.
     #[arg(long)]
     pub teleop: bool,
@@ -159,7 +162,10 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             (z.clone(), z)
         }
         None => {
-            let port = free_port()?;
+            let port = match args.port {
+                Some(p) => p,
+                None => free_port()?,
+            };
             (
                 ZenohArgs {
                     mode: Some("peer".into()),

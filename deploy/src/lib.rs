@@ -9,7 +9,9 @@
 //! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
 //!   separate OS processes, records their reports and writes `metrics.json`.
 //! - [`metrics`]: the `metrics.json` document.
+//! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 
+pub mod inject;
 pub mod launcher;
 pub mod metrics;
 pub mod net;

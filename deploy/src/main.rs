@@ -1,5 +1,6 @@
 //! `pacc`: the PACC launcher.
 use clap::{Parser, Subcommand};
+use pacc_deploy::inject::{self, InjectArgs};
 use pacc_deploy::launcher::{run, RunArgs};
 use pacc_deploy::process::{init_logging, Shutdown};
 use std::process::ExitCode;
@@ -16,6 +17,8 @@ struct Cli {
 enum Cmd {
     /// Run a scenario: sim-server, one agent per robot and the leader as separate processes.
     Run(RunArgs),
+    /// Send malformed messages on one robot's keys (bad-input testing).
+    Inject(InjectArgs),
 }
 
 fn main() -> ExitCode {
@@ -29,6 +32,16 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Cmd::Inject(args) => match inject::run(&args) {
+            Ok(sent) => {
+                println!("{}", serde_json::to_string(&sent).unwrap_or_default());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
         Cmd::Run(args) => match run(&args, &shutdown) {
             Ok(m) if m.completed => {
                 println!(
