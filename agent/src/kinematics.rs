@@ -33,15 +33,21 @@ impl LegKinematics {
         self.foot_and_jacobian(leg, q).0
     }
 
-    /// Foot position and its Jacobian ∂p/∂q (3×3, trunk frame).
-    pub fn foot_and_jacobian(&self, leg: usize, q: [f64; 3]) -> (Vector3<f64>, Matrix3<f64>) {
+    /// Hip joint, thigh joint, calf joint (knee) and foot positions of `leg` in the trunk frame.
+    pub fn joint_positions(&self, leg: usize, q: [f64; 3]) -> [Vector3<f64>; 4] {
         let hip = self.hips[leg];
         let rx = rot_x(q[0]);
         let ry1 = rot_y(q[1]);
-        let ry12 = ry1 * rot_y(q[2]);
         let thigh_origin = hip + rx * Vector3::new(0.0, leg_sign_y(leg) * self.offset_y, 0.0);
-        let calf_origin = thigh_origin + rx * ry1 * Vector3::new(0.0, 0.0, -self.thigh);
-        let foot = calf_origin + rx * ry12 * Vector3::new(0.0, 0.0, -self.calf);
+        let knee = thigh_origin + rx * ry1 * Vector3::new(0.0, 0.0, -self.thigh);
+        let foot = knee + rx * ry1 * rot_y(q[2]) * Vector3::new(0.0, 0.0, -self.calf);
+        [hip, thigh_origin, knee, foot]
+    }
+
+    /// Foot position and its Jacobian ∂p/∂q (3×3, trunk frame).
+    pub fn foot_and_jacobian(&self, leg: usize, q: [f64; 3]) -> (Vector3<f64>, Matrix3<f64>) {
+        let [hip, thigh_origin, calf_origin, foot] = self.joint_positions(leg, q);
+        let rx = rot_x(q[0]);
         let ex = Vector3::x();
         let ey = rx * Vector3::y();
         let j = Matrix3::from_columns(&[

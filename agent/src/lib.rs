@@ -7,15 +7,31 @@
 //! ## Layout
 //! - [`geometry`]: rotations and frames, the one copy every module uses.
 //! - [`kinematics`]: analytic leg kinematics and Jacobians of the Aliengo-class leg.
+//! - [`model`]: the single-rigid-body numbers (mass, CoM offset, inertia, home feet).
+//! - [`estimator`]: the state estimate from the robot's own sensors.
+//! - [`gait`]: periodic gait scheduler, contact flags δ over the horizon.
+//! - [`footholds`]: nominal footholds, eq. (1), (3), (4).
+//! - [`swing`]: cubic swing splines.
+//! - [`mpc`]: the SRBD MPC, eq. (9)–(21), as a sparse clarabel QP.
+//! - [`lowlevel`]: stance −Jᵀf, swing Cartesian PD, torque clipping.
+//! - [`locomotion`]: the walking controller tying those together.
 //! - [`stand`]: joint PD to the home pose with gravity compensation (τ = −Jᵀf + PD).
 //! - [`cmd_vel`]: the store of the leader's velocity windows (deterministic lookup by tick).
 //! - [`node`]: the agent's per-tick step: sensors in, joint command and telemetry out.
 #![warn(missing_docs)]
 
 pub mod cmd_vel;
+pub mod estimator;
+pub mod footholds;
+pub mod gait;
 pub mod geometry;
 pub mod kinematics;
+pub mod locomotion;
+pub mod lowlevel;
+pub mod model;
+pub mod mpc;
 pub mod node;
 pub mod stand;
+pub mod swing;
 
 pub use node::Agent;

@@ -1,6 +1,9 @@
 //! `pacc-agent`: one robot's agent process. Subscribes only to its own robot's keys.
 use anyhow::{Context, Result};
 use clap::Parser;
+use pacc_agent::mpc::solver::Mpc;
+use pacc_agent::mpc::MpcPlan;
+use pacc_agent::node::MpcRequest;
 use pacc_agent::Agent;
 use pacc_deploy::net::ZenohArgs;
 use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
@@ -8,7 +11,7 @@ use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::AgentReport;
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
-use pacc_protocol::scenario::Scenario;
+use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::{decode, encode, RobotId, WorldName};
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -112,6 +115,24 @@ fn main() -> Result<()> {
         .map_err(z)?;
     tracing::info!(robot = %id, role = ?agent.role(), "agent up on {sensors_key}");
 
+    // The MPC runs in its own thread; the control loop hands it requests and installs plans.
+    let (req_tx, req_rx) = mpsc::channel::<MpcRequest>();
+    let (plan_tx, plan_rx) = mpsc::channel::<(f64, MpcPlan)>();
+    if let Some((model, settings)) = agent.mpc_setup() {
+        std::thread::Builder::new()
+            .name("mpc".into())
+            .spawn(move || {
+                let mut mpc = Mpc::new(model, settings);
+                for req in req_rx {
+                    let plan = mpc.solve(&req.input);
+                    if plan_tx.send((req.t_s, plan)).is_err() {
+                        break;
+                    }
+                }
+            })
+            .context("starting the MPC thread")?;
+    }
+    let lockstep = scenario.step_mode == StepMode::Lockstep;
     let mut bad = BadMessages::default();
     let mut answered = 0u64;
     let mut cmd_vel_timeouts = 0u64;
@@ -161,6 +182,22 @@ fn main() -> Result<()> {
                 if let Some(reason) = pending_shutdown {
                     break reason;
                 }
+                if lockstep {
+                    // Deterministic: a plan is installed exactly at its due tick.
+                    if agent.plan_due(frame.tick).is_some() {
+                        let (t, plan) = plan_rx
+                            .recv_timeout(Duration::from_secs(10))
+                            .context("the MPC thread did not answer within 10 s")?;
+                        agent.install_plan(t, plan);
+                    }
+                } else {
+                    while let Ok((t, plan)) = plan_rx.try_recv() {
+                        agent.install_plan(t, plan);
+                    }
+                }
+                if let Some(req) = agent.mpc_request(&frame) {
+                    req_tx.send(req).context("the MPC thread stopped")?;
+                }
                 let (cmd, telemetry) = agent.step(&frame);
                 command_pub.put(encode(&cmd)).wait().map_err(z)?;
                 answered += 1;
@@ -170,11 +207,21 @@ fn main() -> Result<()> {
             }
         }
     };
+    let st = agent.stats();
+    let mut solve = st.solve_ms.clone();
+    solve.sort_by(f64::total_cmp);
+    let pct = |p: f64| (!solve.is_empty()).then(|| solve[((solve.len() - 1) as f64 * p).round() as usize]);
     let report = AgentReport {
         robot: id,
         ticks_answered: answered,
         bad_messages: bad.count(),
         cmd_vel_timeouts,
+        mpc_solve_ms_median: pct(0.5),
+        mpc_solve_ms_p99: pct(0.99),
+        mpc_failures: st.mpc_failures,
+        mpc_solves: solve.len() as u64,
+        zmp_margin_min_m: (st.zmp_ticks > 0).then_some(st.zmp_margin_min_m),
+        zmp_inside_fraction: (st.zmp_ticks > 0).then(|| st.zmp_inside_ticks as f64 / st.zmp_ticks as f64),
     };
     session
         .put(keys.robot(id, RobotChannel::Report), encode(&report))

@@ -28,6 +28,8 @@ pub struct RobotMetrics {
     pub yaw_change_rad: f64,
     /// Sideways displacement relative to the start heading.
     pub lateral_drift_m: f64,
+    /// Mean forward velocity along the trunk heading (ground truth).
+    pub mean_vx_m_s: f64,
     /// Ticks stepped without this robot's command for the tick.
     pub missed_ticks: u64,
     /// Refused messages: the sim-server's count on this robot's command key plus the agent's own.
@@ -38,6 +40,18 @@ pub struct RobotMetrics {
     pub ticks_answered: Option<u64>,
     /// Ticks the agent waited past its timeout for a velocity command.
     pub cmd_vel_timeouts: Option<u64>,
+    /// Median MPC solve time (walking only).
+    pub mpc_solve_ms_median: Option<f64>,
+    /// 99th percentile MPC solve time.
+    pub mpc_solve_ms_p99: Option<f64>,
+    /// MPC solves that failed.
+    pub mpc_failures: Option<u64>,
+    /// MPC solves.
+    pub mpc_solves: Option<u64>,
+    /// Smallest ZMP margin (eq. 15 from the applied GRFs) over ticks with ≥ 3 stance feet.
+    pub zmp_margin_min_m: Option<f64>,
+    /// Fraction of those ticks with the ZMP inside the support polygon.
+    pub zmp_inside_fraction: Option<f64>,
     /// Final generalized position: base xyz, quaternion wxyz, 12 leg joints, 3 arm joints.
     pub final_qpos: Vec<f64>,
 }
@@ -109,11 +123,18 @@ impl Metrics {
                     max_abs_pitch_rad: r.max_abs_pitch_rad,
                     yaw_change_rad: r.yaw_change_rad,
                     lateral_drift_m: r.lateral_drift_m,
+                    mean_vx_m_s: r.mean_vx_m_s,
                     missed_ticks: r.missed_ticks,
                     bad_messages: r.bad_messages + a.map_or(0, |a| a.bad_messages),
                     damped_ticks: r.damped_ticks,
                     ticks_answered: a.map(|a| a.ticks_answered),
                     cmd_vel_timeouts: a.map(|a| a.cmd_vel_timeouts),
+                    mpc_solve_ms_median: a.and_then(|a| a.mpc_solve_ms_median),
+                    mpc_solve_ms_p99: a.and_then(|a| a.mpc_solve_ms_p99),
+                    mpc_failures: a.map(|a| a.mpc_failures),
+                    mpc_solves: a.map(|a| a.mpc_solves),
+                    zmp_margin_min_m: a.and_then(|a| a.zmp_margin_min_m),
+                    zmp_inside_fraction: a.and_then(|a| a.zmp_inside_fraction),
                     final_qpos: r.final_qpos.clone(),
                 }
             })

@@ -52,15 +52,15 @@ fn main() -> Result<()> {
     let keys = Keys::new(WorldName::new(
         cli.world.clone().unwrap_or_else(|| scenario.name.clone()),
     )?);
-    let (target, start) = match scenario.leader.kind {
+    let (targets, start) = match scenario.leader.kind {
         LeaderKind::Robot => {
-            let id = scenario
-                .leader_robot()
-                .context("no leader robot in the scenario")?;
-            let start = scenario.robot_spec(id).map(|r| r.start).unwrap_or_default();
-            (keys.robot(RobotId(id), RobotChannel::CmdVel), start)
+            let ids = scenario.leader_robots();
+            let first = *ids.first().context("no leader robot in the scenario")?;
+            let start = scenario.robot_spec(first).map(|r| r.start).unwrap_or_default();
+            let keys: Vec<String> = ids.iter().map(|id| keys.robot(RobotId(*id), RobotChannel::CmdVel)).collect();
+            (keys, start)
         }
-        LeaderKind::Human => (keys.human_cmd_vel(), Pose2::default()),
+        LeaderKind::Human => (vec![keys.human_cmd_vel()], Pose2::default()),
     };
     let teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
     let script = Script::new(&scenario.leader, start, scenario.control_dt_s);
@@ -98,17 +98,22 @@ fn main() -> Result<()> {
         });
     }
     drop(tx);
-    let publisher = session
-        .declare_publisher(&target)
-        .congestion_control(CongestionControl::Block)
-        .wait()
-        .map_err(z)?;
+    let mut publishers = Vec::new();
+    for target in &targets {
+        publishers.push(
+            session
+                .declare_publisher(target)
+                .congestion_control(CongestionControl::Block)
+                .wait()
+                .map_err(z)?,
+        );
+    }
     let _token = session
         .liveliness()
         .declare_token(keys.alive_leader())
         .wait()
         .map_err(z)?;
-    tracing::info!(target, teleop, "leader up");
+    tracing::info!(?targets, teleop, "leader up");
 
     let mut bad = BadMessages::default();
     let mut tick = 0u64;
@@ -158,8 +163,11 @@ fn main() -> Result<()> {
             script.windows(tick, LOOKAHEAD_TICKS)
         };
         for w in windows {
-            publisher.put(encode(&w)).wait().map_err(z)?;
-            published += 1;
+            let bytes = encode(&w);
+            for p in &publishers {
+                p.put(bytes.clone()).wait().map_err(z)?;
+                published += 1;
+            }
         }
     }
     tracing::info!(published, bad = bad.count(), "leader stopping");

@@ -13,10 +13,12 @@
 //! - [`messages`]: message structs, one module per direction.
 //! - [`robot`]: the robot and PACC-arm description (Aliengo-class numbers by default), shared by the
 //!   sim-server (to build the MuJoCo world) and the agent (its kinematic model).
+//! - [`controller`]: the agents' controller settings (gait, MPC weights, low-level gains).
 //! - [`scenario`]: the TOML scenario file, parsed with serde and validated field by field.
 #![warn(missing_docs)]
 
 pub mod codec;
+pub mod controller;
 pub mod ids;
 pub mod keys;
 pub mod messages;

@@ -32,6 +32,7 @@
 //! vx_m_s = 0.2
 //! ```
 
+use crate::controller::WalkSettings;
 use crate::robot::{ArmDescription, RobotDescription};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -273,6 +274,8 @@ pub enum ControllerKind {
     /// Joint PD to the home pose with gravity compensation; the arm passive.
     #[default]
     Stand,
+    /// Walking: gait, footholds, MPC and low-level control (`[controller.walk]`).
+    Walk,
 }
 
 /// The agents' controller section.
@@ -287,6 +290,8 @@ pub struct ControllerSpec {
     pub stand_kd_nm_s_per_rad: f64,
     /// Telemetry every this many ticks.
     pub telemetry_every_ticks: u64,
+    /// Walking controller settings.
+    pub walk: WalkSettings,
 }
 
 impl Default for ControllerSpec {
@@ -296,6 +301,7 @@ impl Default for ControllerSpec {
             stand_kp_nm_per_rad: 80.0,
             stand_kd_nm_s_per_rad: 3.0,
             telemetry_every_ticks: 10,
+            walk: WalkSettings::default(),
         }
     }
 }
@@ -403,7 +409,15 @@ impl Scenario {
         self.robots.iter().find(|r| r.id == id)
     }
 
-    /// The id of the leader robot, if a robot leads.
+    /// The robots that follow the operator's velocity commands.
+    pub fn leader_robots(&self) -> Vec<u16> {
+        match self.leader.kind {
+            LeaderKind::Robot => self.robots.iter().filter(|r| r.role == Role::Leader).map(|r| r.id).collect(),
+            LeaderKind::Human => Vec::new(),
+        }
+    }
+
+    /// The id of the (first) leader robot, if a robot leads.
     pub fn leader_robot(&self) -> Option<u16> {
         match self.leader.kind {
             LeaderKind::Robot => self.leader.robot.or_else(|| {
@@ -485,18 +499,15 @@ impl Scenario {
             .collect();
         match self.leader.kind {
             LeaderKind::Robot => {
-                if leaders.len() != 1 {
+                if leaders.is_empty() {
                     return Err(invalid(
                         "robots[].role",
-                        format!("{} robots with role \"leader\" (exactly one when leader.kind = \"robot\")", leaders.len()),
+                        "no robot with role \"leader\" (at least one when leader.kind = \"robot\")",
                     ));
                 }
                 if let Some(id) = self.leader.robot {
-                    if id != leaders[0].id {
-                        return Err(invalid(
-                            "leader.robot",
-                            format!("{id} (the robot with role \"leader\" is {})", leaders[0].id),
-                        ));
+                    if !leaders.iter().any(|l| l.id == id) {
+                        return Err(invalid("leader.robot", format!("{id} (not a robot with role \"leader\")")));
                     }
                 }
             }
@@ -621,6 +632,21 @@ impl Scenario {
                 "controller.stand_kd_nm_s_per_rad",
                 format!("{} (must be >= 0)", self.controller.stand_kd_nm_s_per_rad),
             ));
+        }
+        let w = &self.controller.walk;
+        if w.mpc.horizon < 2 || w.mpc.horizon > 100 {
+            return Err(invalid("controller.walk.mpc.horizon", format!("{} (2..=100)", w.mpc.horizon)));
+        }
+        positive("controller.walk.mpc.dt_s", w.mpc.dt_s)?;
+        positive("controller.walk.mpc.tolerance", w.mpc.tolerance)?;
+        positive("controller.walk.mpc.f_max_fraction_of_weight", w.mpc.f_max_fraction_of_weight)?;
+        if !(w.mpc.zmp_margin_m.is_finite() && w.mpc.zmp_margin_m >= 0.0) {
+            return Err(invalid("controller.walk.mpc.zmp_margin_m", format!("{} (must be >= 0)", w.mpc.zmp_margin_m)));
+        }
+        positive("controller.walk.swing_height_m", w.swing_height_m)?;
+        positive("controller.walk.body_height_m", w.body_height_m)?;
+        if w.mpc_period_ticks == 0 {
+            return Err(invalid("controller.walk.mpc_period_ticks", "0 (must be >= 1)"));
         }
         if self.controller.telemetry_every_ticks == 0 {
             return Err(invalid(

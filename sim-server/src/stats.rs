@@ -33,6 +33,7 @@ pub struct StatsAccumulator {
     max_roll: f64,
     max_pitch: f64,
     fell: bool,
+    sum_vx: f64,
     /// Ticks without this robot's command for that tick.
     pub missed_ticks: u64,
     /// Refused command messages.
@@ -57,6 +58,7 @@ impl StatsAccumulator {
             max_roll: 0.0,
             max_pitch: 0.0,
             fell: false,
+            sum_vx: 0.0,
             missed_ticks: 0,
             bad_messages: 0,
             damped_ticks: 0,
@@ -79,6 +81,7 @@ impl StatsAccumulator {
                 self.prev_yaw = yaw;
             }
         }
+        self.sum_vx += yaw.cos() * pose.lin_vel_m_s[0] + yaw.sin() * pose.lin_vel_m_s[1];
         let h = pose.pos_m[2];
         self.last = pose.pos_m;
         self.min_h = self.min_h.min(h);
@@ -110,6 +113,7 @@ impl StatsAccumulator {
             max_abs_pitch_rad: self.max_pitch,
             yaw_change_rad: self.yaw_unwrapped,
             lateral_drift_m: -yaw0.sin() * dx + yaw0.cos() * dy,
+            mean_vx_m_s: if self.n > 0 { self.sum_vx / self.n as f64 } else { 0.0 },
             missed_ticks: self.missed_ticks,
             bad_messages: self.bad_messages,
             damped_ticks: self.damped_ticks,

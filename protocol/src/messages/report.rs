@@ -20,6 +20,8 @@ pub struct Telemetry {
     pub cmd_vel: [f64; 3],
     /// Estimated base height.
     pub base_height_m: f64,
+    /// ZMP margin inside the stance polygon (None when standing or with < 3 stance feet).
+    pub zmp_margin_m: Option<f64>,
 }
 
 /// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.
@@ -33,6 +35,18 @@ pub struct AgentReport {
     pub bad_messages: u64,
     /// Ticks at which the agent had to wait past its timeout for a velocity command.
     pub cmd_vel_timeouts: u64,
+    /// Median MPC solve time (None when no MPC ran).
+    pub mpc_solve_ms_median: Option<f64>,
+    /// 99th percentile MPC solve time.
+    pub mpc_solve_ms_p99: Option<f64>,
+    /// MPC solves that failed.
+    pub mpc_failures: u64,
+    /// MPC solves that ran.
+    pub mpc_solves: u64,
+    /// Smallest ZMP margin over ticks with ≥ 3 stance feet.
+    pub zmp_margin_min_m: Option<f64>,
+    /// Fraction of those ticks with the ZMP inside the support polygon.
+    pub zmp_inside_fraction: Option<f64>,
 }
 
 /// Simulator ground truth of one robot (published every few ticks, for recording).
@@ -75,6 +89,8 @@ pub struct RobotStats {
     pub yaw_change_rad: f64,
     /// Lateral drift: displacement along the start heading's left axis.
     pub lateral_drift_m: f64,
+    /// Mean forward velocity (trunk velocity along its heading).
+    pub mean_vx_m_s: f64,
     /// Ticks stepped without this robot's command for that tick.
     pub missed_ticks: u64,
     /// Command messages from this robot's key the sim-server refused.

@@ -1,0 +1,274 @@
+//! The walking controller of one robot: gait, footholds, MPC input, and the low-level torques
+//! of every control tick from the latest MPC plan. Time is passed in; nothing here blocks.
+
+use crate::estimator::Estimate;
+use crate::footholds::{self, FootholdInput};
+use crate::gait::{Gait, LegPhase};
+use crate::geometry::{rot_z, GRAVITY_M_S2};
+use crate::lowlevel::{clip, stance_torques, swing_torques};
+use crate::model::BodyModel;
+use crate::mpc::{BaseState, MpcInput, MpcModel, MpcPlan, MpcStatus};
+use crate::swing::swing_point;
+use nalgebra::{Vector2, Vector3};
+pub use pacc_protocol::controller::{GaitKind, WalkSettings};
+
+
+/// Per-tick diagnostics of the walking controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkDiag {
+    /// ZMP of eq. (15) from the applied GRFs.
+    pub zmp: Vector2<f64>,
+    /// Signed distance of the ZMP inside the stance polygon (None with fewer than 3 stance feet).
+    pub zmp_margin_m: Option<f64>,
+    /// Legs in stance by the schedule.
+    pub stance: [bool; 4],
+}
+
+/// The walking controller.
+#[derive(Debug, Clone)]
+pub struct Locomotion {
+    gait: Gait,
+    model: BodyModel,
+    settings: WalkSettings,
+    t0: Option<f64>,
+    lift_off: [Vector3<f64>; 4],
+    plan: Option<(f64, MpcPlan)>,
+}
+
+impl Locomotion {
+    /// A walking controller for `model`.
+    pub fn new(model: BodyModel, settings: WalkSettings) -> Self {
+        let gait = match settings.gait {
+            GaitKind::Crawl => Gait::crawl(),
+            GaitKind::Trot => Gait::trot(),
+        };
+        Self {
+            gait,
+            model,
+            settings,
+            t0: None,
+            lift_off: [Vector3::zeros(); 4],
+            plan: None,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &WalkSettings {
+        &self.settings
+    }
+
+    /// The MPC's rigid-body model.
+    pub fn mpc_model(&self) -> MpcModel {
+        MpcModel {
+            mass_kg: self.model.mass_kg,
+            inertia_b: self.model.inertia_b,
+            mu: self.model.mu,
+        }
+    }
+
+    fn gait_time(&mut self, t: f64) -> f64 {
+        let t0 = *self.t0.get_or_insert(t + self.settings.gait_start_s);
+        t - t0
+    }
+
+    fn ground_z(&self, est: &Estimate, stance: &[bool; 4]) -> f64 {
+        let (mut s, mut n) = (0.0, 0.0);
+        for leg in 0..4 {
+            if stance[leg] {
+                s += est.feet_w[leg].z;
+                n += 1.0;
+            }
+        }
+        if n > 0.0 {
+            s / n - self.model.foot_radius_m
+        } else {
+            est.base_pos.z - self.settings.body_height_m
+        }
+    }
+
+    fn foothold_input(&self, leg: usize, cmd: [f64; 3], lift_off_z: f64) -> FootholdInput {
+        FootholdInput {
+            home_h: self.model.home_feet_b[leg].xy(),
+            vel_h: Vector2::new(cmd[0], cmd[1]),
+            yaw_rate: cmd[2],
+            duty_factor: self.gait.duty_factor,
+            step_frequency_hz: self.gait.step_frequency_hz,
+            delta_pa: Vector2::zeros(),
+            lift_off_z,
+            vel_z: 0.0,
+        }
+    }
+
+    /// The MPC problem for the state `est` at time `t` tracking `cmd` (vx, vy, ψ̇).
+    pub fn mpc_input(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> MpcInput {
+        let tg = self.gait_time(t);
+        let s = &self.settings.mpc;
+        let (n, dt) = (s.horizon, s.dt_s);
+        let contacts = self.gait.contact_plan(tg, dt, n);
+        let stance_now: [bool; 4] = std::array::from_fn(|l| self.gait.in_stance(l, tg));
+        let yaw0 = est.rpy.z;
+        let ground = self.ground_z(est, &stance_now);
+        let com_z_ref = ground + self.settings.body_height_m + self.model.com_offset_b.z;
+        let x0 = BaseState {
+            theta: est.rpy,
+            r: est.com,
+            omega_b: est.omega_b,
+            v: est.com_vel,
+        };
+        let v_h = Vector3::new(cmd[0], cmd[1], 0.0);
+        let mut x_ref = Vec::with_capacity(n);
+        let mut lin_r = Vec::with_capacity(n);
+        let mut lin_yaw = Vec::with_capacity(n);
+        let mut r = est.com;
+        for k in 0..n {
+            let yaw_k = yaw0 + k as f64 * dt * cmd[2];
+            lin_yaw.push(yaw_k);
+            lin_r.push(if k == 0 { est.com } else { Vector3::new(r.x, r.y, com_z_ref) });
+            let v_w = rot_z(yaw_k) * v_h;
+            r += dt * v_w;
+            let yaw_next = yaw0 + (k + 1) as f64 * dt * cmd[2];
+            x_ref.push(BaseState {
+                theta: Vector3::new(0.0, 0.0, yaw_next),
+                r: Vector3::new(r.x, r.y, com_z_ref),
+                omega_b: Vector3::new(0.0, 0.0, cmd[2]),
+                v: rot_z(yaw_next) * v_h,
+            });
+        }
+        // Reference feet: where they are until lift-off, then eq. (1)-(4) at touch-down.
+        let mut foot_ref = vec![[Vector3::zeros(); 4]; n];
+        for leg in 0..4 {
+            let (td_in, lo_z) = match self.gait.leg_phase(leg, tg) {
+                LegPhase::Stance { remaining_s } => (remaining_s + self.gait.swing_s(), est.feet_w[leg].z),
+                LegPhase::Swing { remaining_s, .. } => (remaining_s, self.lift_off[leg].z),
+            };
+            let target = footholds::world(&self.foothold_input(leg, cmd, lo_z), est.com, yaw0, td_in);
+            let mut landed = false;
+            let mut prev = stance_now[leg];
+            for k in 0..n {
+                let now = contacts[k][leg];
+                if now && !prev {
+                    landed = true;
+                }
+                prev = now;
+                foot_ref[k][leg] = if landed { target } else { est.feet_w[leg] };
+            }
+        }
+        MpcInput {
+            x0,
+            contacts,
+            stance_now,
+            feet_now: est.feet_w,
+            foot_ref,
+            x_ref,
+            lin_r,
+            lin_yaw,
+            zmp_height_m: (est.com.z - ground).max(0.1),
+        }
+    }
+
+    /// Installs a plan solved from the state at time `t_plan`. A failed plan is ignored (the
+    /// previous one keeps running until it is older than the horizon, then the robot stands).
+    pub fn set_plan(&mut self, t_plan: f64, plan: MpcPlan) {
+        if plan.status != MpcStatus::Failed {
+            self.plan = Some((t_plan, plan));
+        }
+    }
+
+    /// Joint torques for this tick, tracking `cmd`, with diagnostics.
+    pub fn torques(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> ([f64; 12], WalkDiag) {
+        let tg = self.gait_time(t);
+        let phases: [LegPhase; 4] = std::array::from_fn(|l| self.gait.leg_phase(l, tg));
+        let stance: [bool; 4] = phases.map(|p| matches!(p, LegPhase::Stance { .. }));
+        let n_stance = stance.iter().filter(|s| **s).count().max(1) as f64;
+        let dt = self.settings.mpc.dt_s;
+        let horizon_s = self.settings.mpc.horizon as f64 * dt;
+        let plan = self.plan.as_ref().filter(|(tp, _)| t - tp < horizon_s);
+        let mut tau = [0.0; 12];
+        let mut f_sum = Vector3::zeros();
+        for leg in 0..4 {
+            let torque = match phases[leg] {
+                LegPhase::Stance { .. } => {
+                    let nominal = Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
+                    let f = plan
+                        .and_then(|(tp, p)| {
+                            let j = (((t - tp) / dt).floor().max(0.0) as usize).min(p.forces.len() - 1);
+                            (j..p.forces.len().min(j + 2)).find(|&j| p.contacts[j][leg]).map(|j| p.forces[j][leg])
+                        })
+                        .unwrap_or(nominal);
+                    self.lift_off[leg] = est.feet_w[leg];
+                    f_sum += f;
+                    stance_torques(est, leg, &f)
+                }
+                LegPhase::Swing { progress, remaining_s } => {
+                    let heuristic = footholds::world(
+                        &self.foothold_input(leg, cmd, self.lift_off[leg].z),
+                        est.com,
+                        est.rpy.z,
+                        remaining_s,
+                    );
+                    let target = plan.and_then(|(_, p)| p.footholds[leg]).unwrap_or(heuristic);
+                    let (p, v) = swing_point(
+                        self.lift_off[leg],
+                        target,
+                        self.settings.swing_height_m,
+                        progress,
+                        self.gait.swing_s(),
+                    );
+                    swing_torques(est, leg, &p, &v, &self.settings.low_level, self.model.leg_swing_mass_kg)
+                }
+            };
+            tau[3 * leg..3 * leg + 3].copy_from_slice(torque.as_slice());
+        }
+        clip(&mut tau, self.model.torque_limit_nm, self.settings.low_level.torque_fraction);
+        let h = (est.com.z - self.ground_z(est, &stance)).max(0.1);
+        let m = self.model.mass_kg;
+        let zmp = est.com.xy() - h / (m * GRAVITY_M_S2) * f_sum.xy();
+        let diag = WalkDiag {
+            zmp,
+            zmp_margin_m: polygon_margin(&zmp, &est.feet_w, &stance),
+            stance,
+        };
+        (tau, diag)
+    }
+}
+
+/// Signed distance of `p` inside the convex polygon of the stance feet (positive inside);
+/// None with fewer than three stance feet.
+pub fn polygon_margin(p: &Vector2<f64>, feet: &[Vector3<f64>; 4], stance: &[bool; 4]) -> Option<f64> {
+    let legs: Vec<usize> = crate::mpc::problem::CCW_LEGS.iter().copied().filter(|l| stance[*l]).collect();
+    if legs.len() < 3 {
+        return None;
+    }
+    let mut margin = f64::INFINITY;
+    for e in 0..legs.len() {
+        let a = feet[legs[e]].xy();
+        let b = feet[legs[(e + 1) % legs.len()]].xy();
+        let d = b - a;
+        let n = Vector2::new(d.y, -d.x) / d.norm().max(1e-9);
+        margin = margin.min(-n.dot(&(p - a)));
+    }
+    Some(margin)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn polygon_margin_is_positive_inside_and_negative_outside() {
+        let feet = [
+            Vector3::new(0.2, 0.1, 0.0),
+            Vector3::new(0.2, -0.1, 0.0),
+            Vector3::new(-0.2, 0.1, 0.0),
+            Vector3::new(-0.2, -0.1, 0.0),
+        ];
+        let m = polygon_margin(&Vector2::new(0.0, 0.0), &feet, &[true; 4]).unwrap();
+        assert!((m - 0.1).abs() < 1e-12);
+        let m = polygon_margin(&Vector2::new(0.0, 0.15), &feet, &[true; 4]).unwrap();
+        assert!((m + 0.05).abs() < 1e-12);
+        // Without FL the triangle FR–RL–RR: the centre lies on the FR–RL diagonal.
+        let m = polygon_margin(&Vector2::new(0.0, 0.0), &feet, &[false, true, true, true]).unwrap();
+        assert!(m.abs() < 1e-12);
+        assert_eq!(polygon_margin(&Vector2::zeros(), &feet, &[true, false, false, true]), None);
+    }
+}

@@ -1,0 +1,93 @@
+//! The single-rigid-body model of the robot the MPC and the estimator use: total mass, the
+//! whole-body CoM offset from the trunk origin, and the inertia (from the robot description).
+
+use crate::kinematics::LegKinematics;
+use nalgebra::{Matrix3, Vector3};
+use pacc_protocol::robot::{leg_sign_x, leg_sign_y, ArmDescription, RobotDescription};
+use pacc_protocol::scenario::ArmMount;
+
+/// Rigid-body numbers of one robot with its arm.
+#[derive(Debug, Clone)]
+pub struct BodyModel {
+    /// Total mass m (robot + arm).
+    pub mass_kg: f64,
+    /// Whole-body CoM in the trunk frame, legs at home and arm at zero.
+    pub com_offset_b: Vector3<f64>,
+    /// Inertia about the CoM in the trunk frame (the MPC's I).
+    pub inertia_b: Matrix3<f64>,
+    /// Home foot positions relative to the CoM in the trunk frame, p_c of eq. (1).
+    pub home_feet_b: [Vector3<f64>; 4],
+    /// Torque limits per leg joint (hip, thigh, calf).
+    pub torque_limit_nm: [f64; 3],
+    /// Mass of thigh + calf, for swing-leg gravity compensation.
+    pub leg_swing_mass_kg: f64,
+    /// Friction coefficient of the friction pyramid.
+    pub mu: f64,
+    /// Foot sphere radius.
+    pub foot_radius_m: f64,
+}
+
+impl BodyModel {
+    /// The model of `robot` with `arm` mounted at `mount`.
+    pub fn new(robot: &RobotDescription, arm: &ArmDescription, mount: ArmMount) -> Self {
+        let kin = LegKinematics::new(robot);
+        let mut m = robot.trunk.mass_kg;
+        let mut mc = Vector3::from(robot.trunk.com_m) * robot.trunk.mass_kg;
+        for leg in 0..4 {
+            let hip = Vector3::from(robot.hip_position(leg));
+            let hip_com = hip
+                + Vector3::new(
+                    robot.hip.com_m[0] * leg_sign_x(leg),
+                    robot.hip.com_m[1] * leg_sign_y(leg),
+                    robot.hip.com_m[2],
+                );
+            let [_, thigh_origin, knee, foot] = kin.joint_positions(leg, robot.home_q_rad);
+            // Thigh and calf centres approximated halfway along each segment.
+            let thigh_mid = (thigh_origin + knee) * 0.5;
+            let calf_mid = (knee + foot) * 0.5;
+            m += robot.hip.mass_kg + robot.thigh.mass_kg + robot.calf.mass_kg;
+            mc += hip_com * robot.hip.mass_kg + thigh_mid * robot.thigh.mass_kg + calf_mid * robot.calf.mass_kg;
+        }
+        let pts = arm.zero_pose_points();
+        let sign = match mount {
+            ArmMount::Front => 1.0,
+            ArmMount::Back => -1.0,
+        };
+        let mount_b = Vector3::new(sign * arm.mount_m[0], arm.mount_m[1], arm.mount_m[2]);
+        for (j, mass) in arm.link_mass_kg.iter().enumerate() {
+            let mid = (Vector3::from(pts[j]) + Vector3::from(pts[j + 1])) * 0.5;
+            let c = mount_b + Vector3::new(sign * mid.x, mid.y, mid.z);
+            m += mass;
+            mc += c * *mass;
+        }
+        let com = mc / m;
+        let home_feet_b = std::array::from_fn(|leg| kin.foot_position(leg, robot.home_q_rad) - com);
+        let i = robot.mpc_inertia_kg_m2;
+        Self {
+            mass_kg: m,
+            com_offset_b: com,
+            inertia_b: Matrix3::new(i[0][0], i[0][1], i[0][2], i[1][0], i[1][1], i[1][2], i[2][0], i[2][1], i[2][2]),
+            home_feet_b,
+            torque_limit_nm: robot.torque_limit_nm,
+            leg_swing_mass_kg: robot.thigh.mass_kg + robot.calf.mass_kg,
+            mu: robot.controller_friction,
+            foot_radius_m: robot.foot_radius_m,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arm_mount_shifts_the_com_towards_the_arm() {
+        let r = RobotDescription::aliengo();
+        let a = ArmDescription::pacc();
+        let front = BodyModel::new(&r, &a, ArmMount::Front);
+        let back = BodyModel::new(&r, &a, ArmMount::Back);
+        assert!((front.mass_kg - (r.mass_kg() + a.mass_kg())).abs() < 1e-9);
+        assert!(front.com_offset_b.x > back.com_offset_b.x + 0.03, "{} {}", front.com_offset_b, back.com_offset_b);
+        assert!(front.com_offset_b.x.abs() < 0.06 && front.com_offset_b.z.abs() < 0.05);
+    }
+}

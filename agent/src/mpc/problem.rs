@@ -1,0 +1,349 @@
+//! Variable layout and QP assembly for one contact pattern.
+//!
+//! Clarabel's form: minimize ½ zᵀPz + qᵀz subject to A z + s = b, s ∈ K, with the zero cone for
+//! the dynamics (eq. 19) and the nonnegative cone for eq. (20) and (21). Every entry that the
+//! pattern makes structurally non-zero is always emitted (even when its value happens to be 0),
+//! in the same order, so a solver built once per pattern can be refreshed with `update_A`.
+
+use super::{BaseState, MpcInput, MpcModel, MpcSettings};
+use crate::geometry::{rot_z, GRAVITY_M_S2};
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+/// Polygon order of the legs, counter-clockwise seen from above: FL, RL, RR, FR.
+pub const CCW_LEGS: [usize; 4] = [0, 2, 3, 1];
+
+/// One touch-down inside the horizon: its (x, y) is a variable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Landing {
+    /// The leg.
+    pub leg: usize,
+    /// First stage in stance after the swing.
+    pub stage: usize,
+    /// Index of its x variable (y follows).
+    pub var: usize,
+}
+
+/// Where everything of one contact pattern sits in the QP.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layout {
+    /// Horizon.
+    pub n_y: usize,
+    /// Contact flags per stage.
+    pub contacts: Vec<[bool; 4]>,
+    /// Feet on the ground at stage 0's start.
+    pub stance_now: [bool; 4],
+    /// First variable of f_{k,i} (3 values) for stance legs.
+    pub force_var: Vec<[Option<usize>; 4]>,
+    /// ZMP slack variable of stage k, where the ZMP is constrained.
+    pub slack_var: Vec<Option<usize>>,
+    /// First variable of x_{k+1}.
+    pub state_var: Vec<usize>,
+    /// Touch-downs inside the horizon.
+    pub landings: Vec<Landing>,
+    /// For each stage and leg in stance: the landing that placed the foot (None: the foot has
+    /// not left the ground since now, its position is data).
+    pub foot_landing: Vec<[Option<usize>; 4]>,
+    /// Number of variables.
+    pub n_vars: usize,
+    /// Number of equality rows (first in A).
+    pub n_eq: usize,
+    /// Number of inequality rows.
+    pub n_ineq: usize,
+}
+
+impl Layout {
+    /// The layout of a contact plan.
+    pub fn new(contacts: &[[bool; 4]], stance_now: [bool; 4], zmp_enabled: bool) -> Self {
+        let n_y = contacts.len();
+        let mut n = 0;
+        let mut force_var = Vec::with_capacity(n_y);
+        let mut slack_var = Vec::with_capacity(n_y);
+        let mut state_var = Vec::with_capacity(n_y);
+        let mut n_ineq = 0;
+        for c in contacts {
+            let mut f = [None; 4];
+            for leg in 0..4 {
+                if c[leg] {
+                    f[leg] = Some(n);
+                    n += 3;
+                    n_ineq += 6;
+                }
+            }
+            force_var.push(f);
+            let stance = c.iter().filter(|s| **s).count();
+            if zmp_enabled && stance >= 3 {
+                slack_var.push(Some(n));
+                n += 1;
+                n_ineq += stance + 1;
+            } else {
+                slack_var.push(None);
+            }
+            state_var.push(n);
+            n += 12;
+        }
+        let mut landings = Vec::new();
+        let mut foot_landing = vec![[None; 4]; n_y];
+        for leg in 0..4 {
+            let mut prev = stance_now[leg];
+            let mut current: Option<usize> = None;
+            for k in 0..n_y {
+                let now = contacts[k][leg];
+                if now && !prev {
+                    landings.push(Landing { leg, stage: k, var: n });
+                    n += 2;
+                    current = Some(landings.len() - 1);
+                }
+                if now {
+                    foot_landing[k][leg] = current;
+                }
+                prev = now;
+            }
+        }
+        Self {
+            n_y,
+            contacts: contacts.to_vec(),
+            stance_now,
+            force_var,
+            slack_var,
+            state_var,
+            landings,
+            foot_landing,
+            n_vars: n,
+            n_eq: 12 * n_y,
+            n_ineq,
+        }
+    }
+
+    /// The key identifying this pattern (contacts + stance now).
+    pub fn key(contacts: &[[bool; 4]], stance_now: [bool; 4]) -> Vec<u8> {
+        let bits = |c: &[bool; 4]| c.iter().enumerate().fold(0u8, |a, (i, b)| a | ((*b as u8) << i));
+        let mut k = vec![bits(&stance_now)];
+        k.extend(contacts.iter().map(bits));
+        k
+    }
+}
+
+/// Assembled QP data in triplet form (A) and dense vectors, reused between solves.
+#[derive(Debug, Clone, Default)]
+pub struct QpData {
+    /// A as (row, col, value), always in the same order for a layout.
+    pub a: Vec<(usize, usize, f64)>,
+    /// b.
+    pub b: Vec<f64>,
+    /// Diagonal of P.
+    pub p_diag: Vec<f64>,
+    /// q.
+    pub q: Vec<f64>,
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// W_η(Θ): Euler-angle rates from body angular velocity (ZYX), Θ̇ = W_η ω^B (eq. 9).
+pub fn euler_rate_matrix(theta: &Vector3<f64>) -> Matrix3<f64> {
+    let (sr, cr) = theta.x.sin_cos();
+    let (tp, cp) = (theta.y.tan(), theta.y.cos().max(1e-3));
+    Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
+}
+
+/// Reference position of a stance foot at stage k (its landing's reference or current position).
+fn foot_ref_at(layout: &Layout, input: &MpcInput, k: usize, leg: usize) -> Vector3<f64> {
+    match layout.foot_landing[k][leg] {
+        Some(l) => input.foot_ref[layout.landings[l].stage][leg],
+        None => input.feet_now[leg],
+    }
+}
+
+/// Fills `out` with the QP of `input` for `layout`.
+pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSettings, out: &mut QpData) {
+    let n_y = layout.n_y;
+    let dt = s.dt_s;
+    let m = model.mass_kg;
+    let g = GRAVITY_M_S2;
+    out.a.clear();
+    out.b.clear();
+    out.b.resize(layout.n_eq + layout.n_ineq, 0.0);
+    out.p_diag.clear();
+    out.p_diag.resize(layout.n_vars, 0.0);
+    out.q.clear();
+    out.q.resize(layout.n_vars, 0.0);
+    let a = &mut out.a;
+    let b = &mut out.b;
+    let i_inv = model.inertia_b.try_inverse().unwrap_or_else(Matrix3::identity);
+    let w_eta = euler_rate_matrix(&input.x0.theta);
+    let (roll0, pitch0) = (input.x0.theta.x, input.x0.theta.y);
+    let x0 = input.x0.to_array();
+
+    // ---- Dynamics, eq. (9), (10), (19): x_{k+1} − A x_k − B u_k − E ℓ = c_k ----
+    for k in 0..n_y {
+        let row = 12 * k;
+        let xk1 = layout.state_var[k];
+        let xk = if k == 0 { None } else { Some(layout.state_var[k - 1]) };
+        for i in 0..12 {
+            a.push((row + i, xk1 + i, 1.0));
+        }
+        // Coefficients on x_k (moved to b for k = 0).
+        let on_xk = |a: &mut Vec<(usize, usize, f64)>, b: &mut Vec<f64>, r: usize, c: usize, v: f64| match xk {
+            Some(xk) => a.push((row + r, xk + c, -v)),
+            None => b[row + r] += v * x0[c],
+        };
+        for i in 0..12 {
+            on_xk(a, b, i, i, 1.0);
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                on_xk(a, b, i, 6 + j, dt * w_eta[(i, j)]); // Θ += dt W ω
+            }
+            on_xk(a, b, 3 + i, 9 + i, dt); // r += dt ṙ
+        }
+        let stance: Vec<usize> = (0..4).filter(|l| layout.contacts[k][*l]).collect();
+        let n_st = stance.len().max(1) as f64;
+        let f_nom = Vector3::new(0.0, 0.0, m * g / n_st);
+        let f_total = if stance.is_empty() { Vector3::zeros() } else { Vector3::new(0.0, 0.0, m * g) };
+        let rot = rot_z(input.lin_yaw[k]) * crate::geometry::rot_y(pitch0) * crate::geometry::rot_x(roll0);
+        let mk = dt * i_inv * rot.transpose();
+        let r_lin = input.lin_r[k];
+        // −(r_k − r̄_k) × F̄: coefficient M S(F̄) on r_k, constant −M S(F̄) r̄.
+        let ms_f = mk * skew(&f_total);
+        for i in 0..3 {
+            for j in 0..3 {
+                on_xk(a, b, 6 + i, 3 + j, ms_f[(i, j)]);
+            }
+        }
+        let c_r = -(ms_f * r_lin);
+        for i in 0..3 {
+            b[row + 6 + i] += c_r[i];
+        }
+        b[row + 11] -= dt * g; // ṙ_z gains dt·g_z, g_z = −9.81
+        for &leg in &stance {
+            let fv = layout.force_var[k][leg].expect("stance force");
+            let lever = foot_ref_at(layout, input, k, leg) - r_lin;
+            let mt = mk * skew(&lever);
+            for i in 0..3 {
+                for j in 0..3 {
+                    a.push((row + 6 + i, fv + j, -mt[(i, j)]));
+                }
+                a.push((row + 9 + i, fv + i, -dt / m));
+            }
+            if let Some(l) = layout.foot_landing[k][leg] {
+                // (ℓ − ℓ̄) × f̄ = −S(f̄)(ℓ − ℓ̄): coefficient +M S(f̄) on ℓ in the row form.
+                let msf = mk * skew(&f_nom);
+                let lv = layout.landings[l].var;
+                let lref = input.foot_ref[layout.landings[l].stage][leg];
+                for i in 0..3 {
+                    for j in 0..2 {
+                        a.push((row + 6 + i, lv + j, msf[(i, j)]));
+                    }
+                    b[row + 6 + i] += msf[(i, 0)] * lref.x + msf[(i, 1)] * lref.y;
+                }
+            }
+        }
+    }
+
+    // ---- Friction pyramid and force bounds, eq. (20) ----
+    let f_max = s.f_max_fraction_of_weight * m * g;
+    let mu = model.mu;
+    let mut row = layout.n_eq;
+    for k in 0..n_y {
+        for leg in 0..4 {
+            if let Some(fv) = layout.force_var[k][leg] {
+                for (axis, sign) in [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)] {
+                    a.push((row, fv + axis, sign));
+                    a.push((row, fv + 2, -mu));
+                    row += 1;
+                }
+                a.push((row, fv + 2, -1.0));
+                row += 1;
+                a.push((row, fv + 2, 1.0));
+                b[row] = f_max;
+                row += 1;
+            }
+        }
+    }
+
+    // ---- ZMP in the support polygon with slack, eq. (15), (21) ----
+    // zmp_k = r_k,xy − (h / (m g)) Σ f_k,xy   (arm terms zero in the plain MPC)
+    let h = input.zmp_height_m;
+    for k in 0..n_y {
+        let Some(sv) = layout.slack_var[k] else { continue };
+        let legs: Vec<usize> = CCW_LEGS.iter().copied().filter(|l| layout.contacts[k][*l]).collect();
+        for e in 0..legs.len() {
+            let (la, lb) = (legs[e], legs[(e + 1) % legs.len()]);
+            let pa = foot_ref_at(layout, input, k, la);
+            let pb = foot_ref_at(layout, input, k, lb);
+            let d = Vector2::new(pb.x - pa.x, pb.y - pa.y);
+            let nrm = Vector2::new(d.y, -d.x) / d.norm().max(1e-6);
+            // n·r_xy − (h/(m g)) n·Σf − n·p_a − ε ≤ −margin
+            let mut rhs = -s.zmp_margin_m;
+            match k {
+                0 => rhs -= nrm.x * input.x0.r.x + nrm.y * input.x0.r.y,
+                _ => {
+                    let xv = layout.state_var[k - 1];
+                    a.push((row, xv + 3, nrm.x));
+                    a.push((row, xv + 4, nrm.y));
+                }
+            }
+            for &leg in &legs {
+                let fv = layout.force_var[k][leg].expect("stance force");
+                a.push((row, fv, -h / (m * g) * nrm.x));
+                a.push((row, fv + 1, -h / (m * g) * nrm.y));
+            }
+            match layout.foot_landing[k][la] {
+                Some(l) => {
+                    let lv = layout.landings[l].var;
+                    a.push((row, lv, -nrm.x));
+                    a.push((row, lv + 1, -nrm.y));
+                }
+                None => rhs += nrm.x * pa.x + nrm.y * pa.y,
+            }
+            a.push((row, sv, -1.0));
+            b[row] = rhs;
+            row += 1;
+        }
+        a.push((row, sv, -1.0));
+        row += 1;
+    }
+    debug_assert_eq!(row, layout.n_eq + layout.n_ineq);
+
+    // ---- Cost, eq. (17) ----
+    let w: [f64; 12] = [
+        s.w_theta[0], s.w_theta[1], s.w_theta[2], s.w_pos[0], s.w_pos[1], s.w_pos[2], s.w_omega[0], s.w_omega[1],
+        s.w_omega[2], s.w_vel[0], s.w_vel[1], s.w_vel[2],
+    ];
+    for k in 0..n_y {
+        let xv = layout.state_var[k];
+        let xr = input.x_ref[k].to_array();
+        for i in 0..12 {
+            out.p_diag[xv + i] = 2.0 * w[i];
+            out.q[xv + i] = -2.0 * w[i] * xr[i];
+        }
+        for leg in 0..4 {
+            if let Some(fv) = layout.force_var[k][leg] {
+                for j in 0..3 {
+                    out.p_diag[fv + j] = 2.0 * s.w_force;
+                }
+            }
+        }
+        if let Some(sv) = layout.slack_var[k] {
+            out.p_diag[sv] = 2.0 * s.w_slack_quadratic;
+            out.q[sv] = s.w_slack_linear;
+        }
+    }
+    for l in &layout.landings {
+        let r = input.foot_ref[l.stage][l.leg];
+        out.p_diag[l.var] = 2.0 * s.w_foothold;
+        out.p_diag[l.var + 1] = 2.0 * s.w_foothold;
+        out.q[l.var] = -2.0 * s.w_foothold * r.x;
+        out.q[l.var + 1] = -2.0 * s.w_foothold * r.y;
+    }
+}
+
+/// Reads the base states x₁..x_{n_y} out of a solution vector.
+pub fn states(layout: &Layout, z: &[f64]) -> Vec<BaseState> {
+    layout
+        .state_var
+        .iter()
+        .map(|&v| BaseState::from_slice(&z[v..v + 12]))
+        .collect()
+}

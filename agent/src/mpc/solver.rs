@@ -1,0 +1,219 @@
+//! One clarabel solver per contact pattern, kept and refreshed with `update_P/q/A/b` (clarabel
+//! has no warm start; rebuilding the KKT symbolic structure each tick is what this saves).
+//! Settings per facts.md: qdldl, one thread, iterative refinement off, presolve off (updates
+//! need the full structure), tolerances from [`MpcSettings`].
+
+use super::problem::{assemble, states, Layout, QpData};
+use super::{MpcInput, MpcModel, MpcPlan, MpcSettings, MpcStatus};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::Vector3;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// Solvers kept at most (the crawl cycles through ≈ 200 patterns).
+pub const MAX_CACHED_PATTERNS: usize = 512;
+
+struct Cached {
+    layout: Layout,
+    solver: DefaultSolver<f64>,
+    /// CSC index of each triplet of the assembly order.
+    a_map: Vec<usize>,
+    a_values: Vec<f64>,
+    p_values: Vec<f64>,
+}
+
+/// The MPC solver: assembles and solves, one cached clarabel solver per pattern.
+pub struct Mpc {
+    model: MpcModel,
+    settings: MpcSettings,
+    cache: HashMap<Vec<u8>, Cached>,
+    data: QpData,
+    /// Solves that built a new solver (cache misses).
+    pub builds: u64,
+}
+
+/// Clarabel settings used for every pattern.
+pub fn clarabel_settings(s: &MpcSettings) -> DefaultSettings<f64> {
+    DefaultSettings {
+        verbose: false,
+        max_iter: s.max_iterations,
+        tol_gap_abs: s.tolerance,
+        tol_gap_rel: s.tolerance,
+        tol_feas: s.tolerance,
+        direct_solve_method: "qdldl".to_string(),
+        max_threads: 1,
+        iterative_refinement_enable: false,
+        presolve_enable: false,
+        input_sparse_dropzeros: false,
+        ..DefaultSettings::default()
+    }
+}
+
+/// CSC of the triplets plus, for each triplet, its index in the CSC value array (duplicates
+/// share one entry and are summed).
+pub fn triplets_to_csc(m: usize, n: usize, t: &[(usize, usize, f64)]) -> (CscMatrix<f64>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..t.len()).collect();
+    order.sort_by_key(|&i| (t[i].1, t[i].0));
+    let mut colptr = vec![0usize; n + 1];
+    let mut rowval = Vec::with_capacity(t.len());
+    let mut nzval: Vec<f64> = Vec::with_capacity(t.len());
+    let mut map = vec![0usize; t.len()];
+    let mut last: Option<(usize, usize)> = None;
+    for &i in &order {
+        let (r, c, v) = t[i];
+        if last == Some((r, c)) {
+            *nzval.last_mut().expect("entry") += v;
+        } else {
+            rowval.push(r);
+            nzval.push(v);
+            colptr[c + 1] += 1;
+            last = Some((r, c));
+        }
+        map[i] = nzval.len() - 1;
+    }
+    for c in 0..n {
+        colptr[c + 1] += colptr[c];
+    }
+    (CscMatrix::new(m, n, colptr, rowval, nzval), map)
+}
+
+/// Diagonal P as an upper-triangular CSC.
+pub fn diagonal_csc(d: &[f64]) -> CscMatrix<f64> {
+    let n = d.len();
+    CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), d.to_vec())
+}
+
+impl Mpc {
+    /// A solver for `model` with `settings`.
+    pub fn new(model: MpcModel, settings: MpcSettings) -> Self {
+        Self {
+            model,
+            settings,
+            cache: HashMap::new(),
+            data: QpData::default(),
+            builds: 0,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The model.
+    pub fn model(&self) -> &MpcModel {
+        &self.model
+    }
+
+    /// Assembles the QP of `input` without solving it (for dumps and benchmarks).
+    pub fn assemble(&mut self, input: &MpcInput) -> (Layout, QpData) {
+        let layout = Layout::new(&input.contacts, input.stance_now, self.settings.zmp_enabled);
+        let mut data = QpData::default();
+        assemble(&layout, input, &self.model, &self.settings, &mut data);
+        (layout, data)
+    }
+
+    /// Solves one MPC problem.
+    pub fn solve(&mut self, input: &MpcInput) -> MpcPlan {
+        let start = Instant::now();
+        let key = Layout::key(&input.contacts, input.stance_now);
+        if !self.cache.contains_key(&key) {
+            if self.cache.len() >= MAX_CACHED_PATTERNS {
+                self.cache.clear();
+            }
+            let layout = Layout::new(&input.contacts, input.stance_now, self.settings.zmp_enabled);
+            assemble(&layout, input, &self.model, &self.settings, &mut self.data);
+            let m = layout.n_eq + layout.n_ineq;
+            let (a, a_map) = triplets_to_csc(m, layout.n_vars, &self.data.a);
+            let p = diagonal_csc(&self.data.p_diag);
+            let cones = [
+                SupportedConeT::ZeroConeT(layout.n_eq),
+                SupportedConeT::NonnegativeConeT(layout.n_ineq),
+            ];
+            let solver = match DefaultSolver::new(&p, &self.data.q, &a, &self.data.b, &cones, clarabel_settings(&self.settings)) {
+                Ok(s) => s,
+                // A setup error (bad dimensions or settings) is reported as a failed solve.
+                Err(_) => return failed_plan(input, start),
+            };
+            self.builds += 1;
+            let a_values = a.nzval.clone();
+            self.cache.insert(
+                key.clone(),
+                Cached {
+                    layout,
+                    solver,
+                    a_map,
+                    a_values,
+                    p_values: self.data.p_diag.clone(),
+                },
+            );
+        } else {
+            let c = self.cache.get_mut(&key).expect("cached");
+            assemble(&c.layout, input, &self.model, &self.settings, &mut self.data);
+            c.a_values.iter_mut().for_each(|v| *v = 0.0);
+            for (t, &(_, _, v)) in self.data.a.iter().enumerate() {
+                c.a_values[c.a_map[t]] += v;
+            }
+            c.p_values.copy_from_slice(&self.data.p_diag);
+            let ok = c.solver.update_A(&c.a_values).is_ok()
+                && c.solver.update_P(&c.p_values).is_ok()
+                && c.solver.update_q(&self.data.q).is_ok()
+                && c.solver.update_b(&self.data.b).is_ok();
+            if !ok {
+                return failed_plan(input, start);
+            }
+        }
+        let c = self.cache.get_mut(&key).expect("cached");
+        c.solver.solve();
+        let sol = &c.solver.solution;
+        let status = match sol.status {
+            SolverStatus::Solved => MpcStatus::Solved,
+            SolverStatus::AlmostSolved => MpcStatus::AlmostSolved,
+            _ => MpcStatus::Failed,
+        };
+        let z = &sol.x;
+        let layout = &c.layout;
+        let forces = layout
+            .force_var
+            .iter()
+            .map(|fv| {
+                std::array::from_fn(|leg| match fv[leg] {
+                    Some(v) => Vector3::new(z[v], z[v + 1], z[v + 2]),
+                    None => Vector3::zeros(),
+                })
+            })
+            .collect();
+        let mut footholds = [None; 4];
+        for l in &layout.landings {
+            if footholds[l.leg].is_none() {
+                let r = input.foot_ref[l.stage][l.leg];
+                footholds[l.leg] = Some(Vector3::new(z[l.var], z[l.var + 1], r.z));
+            }
+        }
+        MpcPlan {
+            status,
+            forces,
+            contacts: input.contacts.clone(),
+            footholds,
+            states: states(layout, z),
+            zmp_slack: layout.slack_var.iter().map(|s| s.map_or(0.0, |v| z[v])).collect(),
+            iterations: sol.iterations,
+            solve_time_s: start.elapsed().as_secs_f64(),
+        }
+    }
+}
+
+fn failed_plan(input: &MpcInput, start: Instant) -> MpcPlan {
+    let n = input.contacts.len();
+    MpcPlan {
+        status: MpcStatus::Failed,
+        forces: vec![[Vector3::zeros(); 4]; n],
+        contacts: input.contacts.clone(),
+        footholds: [None; 4],
+        states: Vec::new(),
+        zmp_slack: vec![0.0; n],
+        iterations: 0,
+        solve_time_s: start.elapsed().as_secs_f64(),
+    }
+}

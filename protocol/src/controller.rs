@@ -1,0 +1,129 @@
+//! Controller settings of the agents (`[controller]` of the scenario): plain data with the
+//! defaults of the paper and of the lab's Quadruped-PyMPC; the maths using them is in `agent`.
+
+use serde::{Deserialize, Serialize};
+
+/// Which gait.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GaitKind {
+    /// The paper's crawl (0.5 Hz, duty 0.8).
+    #[default]
+    Crawl,
+    /// A trot (1.4 Hz, duty 0.65).
+    Trot,
+}
+
+/// Settings of the walking controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WalkSettings {
+    /// Gait.
+    pub gait: GaitKind,
+    /// Swing apex above the lift-off/touch-down points.
+    pub swing_height_m: f64,
+    /// Trunk height above the ground to hold.
+    pub body_height_m: f64,
+    /// The gait starts this long after the first frame (all feet down before).
+    pub gait_start_s: f64,
+    /// MPC every this many control ticks (5 × 2 ms = 100 Hz).
+    pub mpc_period_ticks: u64,
+    /// MPC weights and limits.
+    pub mpc: MpcSettings,
+    /// Low-level gains.
+    pub low_level: LowLevelGains,
+}
+
+impl Default for WalkSettings {
+    fn default() -> Self {
+        Self {
+            gait: GaitKind::Crawl,
+            swing_height_m: 0.07,
+            body_height_m: 0.33,
+            gait_start_s: 0.5,
+            mpc_period_ticks: 5,
+            mpc: MpcSettings::default(),
+            low_level: LowLevelGains::default(),
+        }
+    }
+}
+
+/// Weights and limits of the MPC (defaults from the lab's Quadruped-PyMPC collaborative variant).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MpcSettings {
+    /// Horizon n_y.
+    pub horizon: usize,
+    /// Model discretization.
+    pub dt_s: f64,
+    /// Desired ZMP margin inside the support polygon.
+    pub zmp_margin_m: f64,
+    /// Constrain the ZMP (stages with at least three stance feet).
+    pub zmp_enabled: bool,
+    /// Weights on (roll, pitch, yaw).
+    pub w_theta: [f64; 3],
+    /// Weights on the CoM position.
+    pub w_pos: [f64; 3],
+    /// Weights on the angular velocity.
+    pub w_omega: [f64; 3],
+    /// Weights on the CoM velocity.
+    pub w_vel: [f64; 3],
+    /// Weight on each GRF component.
+    pub w_force: f64,
+    /// Weight on the foothold deviation from eq. (1)–(4).
+    pub w_foothold: f64,
+    /// Linear ZMP slack weight ρ.
+    pub w_slack_linear: f64,
+    /// Quadratic ZMP slack weight ρ.
+    pub w_slack_quadratic: f64,
+    /// Largest normal force per foot, as a fraction of m·g.
+    pub f_max_fraction_of_weight: f64,
+    /// Solver tolerances (gap and feasibility).
+    pub tolerance: f64,
+    /// Solver iteration cap.
+    pub max_iterations: u32,
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 15,
+            dt_s: 0.04,
+            zmp_margin_m: 0.04,
+            zmp_enabled: true,
+            w_theta: [1000.0, 1200.0, 50.0],
+            w_pos: [50.0, 50.0, 1500.0],
+            w_omega: [20.0, 20.0, 600.0],
+            w_vel: [200.0, 200.0, 200.0],
+            w_force: 1e-3,
+            w_foothold: 300.0,
+            w_slack_linear: 100.0,
+            w_slack_quadratic: 1.0,
+            f_max_fraction_of_weight: 1.0,
+            tolerance: 1e-6,
+            max_iterations: 60,
+        }
+    }
+}
+
+/// Swing-leg gains (Quadruped-PyMPC defaults) and the torque clip.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LowLevelGains {
+    /// Cartesian stiffness of the swing foot.
+    pub kp_swing_n_per_m: f64,
+    /// Cartesian damping of the swing foot.
+    pub kd_swing_n_s_per_m: f64,
+    /// Torques are clipped to this fraction of the actuator limits.
+    pub torque_fraction: f64,
+}
+
+impl Default for LowLevelGains {
+    fn default() -> Self {
+        Self {
+            kp_swing_n_per_m: 500.0,
+            kd_swing_n_s_per_m: 10.0,
+            torque_fraction: 0.9,
+        }
+    }
+}
