@@ -34,9 +34,12 @@ pub enum LegPhase {
 
 impl Gait {
     /// The paper's crawl: 0.5 Hz, duty 0.8, lateral sequence RL → FL → RR → FR (each hind leg
-    /// followed by the front leg on its side), the first swing 0.2 s after the gait starts.
+    /// followed by the front leg on its side). The two swings of a side follow each other at
+    /// once (the CoM can stay in the region both support triangles share) and the four-foot
+    /// phases, 0.2 s each, come where the CoM must cross a diagonal to the other side. The
+    /// first swing starts 0.2 s after the gait starts (in a four-foot phase).
     pub fn crawl() -> Self {
-        Self::from_swing_starts(0.5, 0.8, [0.25, 0.75, 0.0, 0.5], 0.1)
+        Self::from_swing_starts(0.5, 0.8, [0.2, 0.7, 0.0, 0.5], 0.2)
     }
 
     /// A trot: diagonal pairs, 1.4 Hz, duty 0.65 (Quadruped-PyMPC's defaults).
@@ -140,9 +143,12 @@ mod tests {
         for st in swing_time {
             assert!((st - 0.8).abs() < 1e-3, "swing time over two cycles {st}");
         }
-        // RL (2) → FL (0) → RR (3) → FR (1), starting 0.1 s in.
+        // RL (2) → FL (0) → RR (3) → FR (1), starting 0.2 s in.
         assert_eq!(&order[..4], &[2, 0, 3, 1]);
-        assert!(g.in_stance(2, 0.099) && !g.in_stance(2, 0.101));
+        assert!(g.in_stance(2, 0.199) && !g.in_stance(2, 0.201));
+        // FL swings right after RL; RR starts 0.2 s after FL lands.
+        assert!(!g.in_stance(0, 0.601) && !g.in_stance(0, 0.999) && g.in_stance(0, 1.001));
+        assert!(g.in_stance(3, 1.199) && !g.in_stance(3, 1.201));
     }
 
     #[test]
@@ -162,9 +168,9 @@ mod tests {
         let plan = g.contact_plan(0.0, 0.04, 15);
         assert_eq!(plan.len(), 15);
         assert!(plan[0].iter().all(|c| *c));
-        // RL lifts off at 0.1 s and lands at 0.5 s: stages centred in (0.1, 0.5) are swing.
-        assert!(!plan[3][2] && !plan[11][2] && plan[12][2]);
-        match g.leg_phase(2, 0.3) {
+        // RL lifts off at 0.2 s and lands at 0.6 s: stages centred in (0.2, 0.6) are swing.
+        assert!(plan[4][2] && !plan[5][2] && !plan[14][2]);
+        match g.leg_phase(2, 0.4) {
             LegPhase::Swing { progress, remaining_s } => {
                 assert!((progress - 0.5).abs() < 1e-9 && (remaining_s - 0.2).abs() < 1e-9)
             }

@@ -33,6 +33,10 @@ pub struct Locomotion {
     t0: Option<f64>,
     lift_off: [Vector3<f64>; 4],
     plan: Option<(f64, MpcPlan)>,
+    /// Rate-limited command and the time it was last updated.
+    cmd: ([f64; 3], Option<f64>),
+    /// Reference pose (x, y, yaw) integrated from the command, and its time.
+    ref_pose: Option<(Vector3<f64>, f64)>,
 }
 
 impl Locomotion {
@@ -49,7 +53,44 @@ impl Locomotion {
             t0: None,
             lift_off: [Vector3::zeros(); 4],
             plan: None,
+            cmd: ([0.0; 3], None),
+            ref_pose: None,
         }
+    }
+
+    /// Rate-limits the operator's or the guidance's command (acceleration limits).
+    fn smooth_command(&mut self, t: f64, target: [f64; 3]) -> [f64; 3] {
+        let (mut c, last) = self.cmd;
+        let dt = last.map_or(0.0, |l| (t - l).max(0.0));
+        let lim = [
+            self.settings.max_accel_m_s2,
+            self.settings.max_accel_m_s2,
+            self.settings.max_yaw_accel_rad_s2,
+        ];
+        for i in 0..3 {
+            let step = lim[i] * dt;
+            c[i] += (target[i] - c[i]).clamp(-step, step);
+        }
+        self.cmd = (c, Some(t));
+        c
+    }
+
+    /// Advances the reference pose to `t` with the command, clamped near the robot.
+    fn reference_pose(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> (Vector3<f64>, f64) {
+        let (mut p, last) = self.ref_pose.unwrap_or((Vector3::new(est.com.x, est.com.y, est.rpy.z), t));
+        let dt = (t - last).max(0.0);
+        let v = rot_z(p.z) * Vector3::new(cmd[0], cmd[1], 0.0);
+        p.x += dt * v.x;
+        p.y += dt * v.y;
+        p.z += dt * cmd[2];
+        let mut e = Vector2::new(p.x - est.com.x, p.y - est.com.y);
+        if e.norm() > self.settings.max_pose_error_m {
+            e *= self.settings.max_pose_error_m / e.norm();
+        }
+        let yaw_err = (p.z - est.rpy.z).clamp(-self.settings.max_yaw_error_rad, self.settings.max_yaw_error_rad);
+        let p = Vector3::new(est.com.x + e.x, est.com.y + e.y, est.rpy.z + yaw_err);
+        self.ref_pose = Some((p, t));
+        (p, t)
     }
 
     /// The settings.
@@ -101,12 +142,14 @@ impl Locomotion {
 
     /// The MPC problem for the state `est` at time `t` tracking `cmd` (vx, vy, ψ̇).
     pub fn mpc_input(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> MpcInput {
+        let cmd = self.smooth_command(t, cmd);
+        let (pose, _) = self.reference_pose(est, t, cmd);
         let tg = self.gait_time(t);
         let s = &self.settings.mpc;
         let (n, dt) = (s.horizon, s.dt_s);
         let contacts = self.gait.contact_plan(tg, dt, n);
         let stance_now: [bool; 4] = std::array::from_fn(|l| self.gait.in_stance(l, tg));
-        let yaw0 = est.rpy.z;
+        let yaw0 = pose.z;
         let ground = self.ground_z(est, &stance_now);
         let com_z_ref = ground + self.settings.body_height_m + self.model.com_offset_b.z;
         let x0 = BaseState {
@@ -119,10 +162,10 @@ impl Locomotion {
         let mut x_ref = Vec::with_capacity(n);
         let mut lin_r = Vec::with_capacity(n);
         let mut lin_yaw = Vec::with_capacity(n);
-        let mut r = est.com;
+        let mut r = Vector3::new(pose.x, pose.y, com_z_ref);
         for k in 0..n {
             let yaw_k = yaw0 + k as f64 * dt * cmd[2];
-            lin_yaw.push(yaw_k);
+            lin_yaw.push(if k == 0 { est.rpy.z } else { yaw_k });
             lin_r.push(if k == 0 { est.com } else { Vector3::new(r.x, r.y, com_z_ref) });
             let v_w = rot_z(yaw_k) * v_h;
             r += dt * v_w;
@@ -141,7 +184,7 @@ impl Locomotion {
                 LegPhase::Stance { remaining_s } => (remaining_s + self.gait.swing_s(), est.feet_w[leg].z),
                 LegPhase::Swing { remaining_s, .. } => (remaining_s, self.lift_off[leg].z),
             };
-            let target = footholds::world(&self.foothold_input(leg, cmd, lo_z), est.com, yaw0, td_in);
+            let target = footholds::world(&self.foothold_input(leg, cmd, lo_z), est.com, est.rpy.z, td_in);
             let mut landed = false;
             let mut prev = stance_now[leg];
             for k in 0..n {
@@ -176,6 +219,7 @@ impl Locomotion {
 
     /// Joint torques for this tick, tracking `cmd`, with diagnostics.
     pub fn torques(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> ([f64; 12], WalkDiag) {
+        let cmd = self.smooth_command(t, cmd);
         let tg = self.gait_time(t);
         let phases: [LegPhase; 4] = std::array::from_fn(|l| self.gait.leg_phase(l, tg));
         let stance: [bool; 4] = phases.map(|p| matches!(p, LegPhase::Stance { .. }));

@@ -77,6 +77,8 @@ pub struct Agent {
     cmd_vel: [f64; 3],
     pending_due: Option<u64>,
     last_zmp_margin: Option<f64>,
+    last_zmp: Option<[f64; 2]>,
+    last_stance: [bool; 4],
     stats: AgentStats,
 }
 
@@ -107,6 +109,8 @@ impl Agent {
             cmd_vel: [0.0; 3],
             pending_due: None,
             last_zmp_margin: None,
+            last_zmp: None,
+            last_stance: [true; 4],
             stats: AgentStats {
                 zmp_margin_min_m: f64::INFINITY,
                 ..Default::default()
@@ -204,6 +208,8 @@ impl Agent {
             Controller::Walk(l) => {
                 let (tau, diag) = l.torques(&est, frame.sim_time_s, cmd);
                 self.last_zmp_margin = diag.zmp_margin_m;
+                self.last_zmp = Some([diag.zmp.x, diag.zmp.y]);
+                self.last_stance = diag.stance;
                 if let Some(m) = diag.zmp_margin_m {
                     self.stats.zmp_ticks += 1;
                     if m >= 0.0 {
@@ -228,6 +234,10 @@ impl Agent {
             cmd_vel: cmd,
             base_height_m: est.base_pos.z,
             zmp_margin_m: self.last_zmp_margin,
+            zmp_xy_m: self.last_zmp,
+            stance: self.last_stance,
+            feet_xy_m: est.feet_w.map(|f| [f.x, f.y]),
+            com_xy_m: [est.com.x, est.com.y],
         });
         (command, telemetry)
     }

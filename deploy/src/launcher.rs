@@ -14,7 +14,8 @@ use crate::process::Shutdown;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::clock::{Clock, RunState};
-use pacc_protocol::messages::report::{AgentReport, SimReport};
+use crate::recorder::Recorder;
+use pacc_protocol::messages::report::{AgentReport, GroundTruth, SimReport, Telemetry};
 use pacc_protocol::scenario::Scenario;
 use pacc_protocol::{decode, WorldName};
 use std::fs::File;
@@ -83,6 +84,8 @@ impl Proc {
 }
 
 enum Record {
+    Telemetry(Telemetry),
+    Truth(GroundTruth),
     Sim(SimReport),
     Agent(AgentReport),
     Clock(Clock),
@@ -222,7 +225,28 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         })
         .wait()
         .map_err(z)?;
+    let t4 = tx.clone();
+    let _telemetry = session
+        .declare_subscriber(keys.every_robot(RobotChannel::Telemetry))
+        .callback(move |s| {
+            if let Ok(t) = decode::<Telemetry>(&s.payload().to_bytes()) {
+                let _ = t4.send(Record::Telemetry(t));
+            }
+        })
+        .wait()
+        .map_err(z)?;
+    let t5 = tx.clone();
+    let _truth = session
+        .declare_subscriber(keys.every_ground_truth())
+        .callback(move |s| {
+            if let Ok(g) = decode::<GroundTruth>(&s.payload().to_bytes()) {
+                let _ = t5.send(Record::Truth(g));
+            }
+        })
+        .wait()
+        .map_err(z)?;
     drop(tx);
+    let mut recorder = Recorder::new(&args.out);
 
     let common = |extra: &[String]| -> Vec<String> {
         let mut v = vec![
@@ -296,9 +320,9 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut agent_reports: Vec<AgentReport> = Vec::new();
     let mut problem: Option<String> = None;
     let mut interrupted_at: Option<Instant> = None;
-    let handle = |rec: Record,
-                  sim_report: &mut Option<SimReport>,
-                  agents: &mut Vec<AgentReport>| match rec {
+    let mut handle = |rec: Record, sim_report: &mut Option<SimReport>, agents: &mut Vec<AgentReport>| match rec {
+        Record::Telemetry(t) => recorder.telemetry(&t),
+        Record::Truth(g) => recorder.ground_truth(&g),
         Record::Sim(r) => *sim_report = Some(r),
         Record::Agent(a) => {
             agents.retain(|x| x.robot != a.robot);
@@ -368,6 +392,11 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         }
     }
     bar.finish_and_clear();
+    drop(handle);
+    recorder.flush();
+    if recorder.write_errors > 0 {
+        tracing::warn!(errors = recorder.write_errors, "some CSV rows could not be written");
+    }
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut termed = false;
     while procs.iter_mut().any(|p| p.poll().is_none()) {

@@ -8,6 +8,7 @@
 //! - [`process`]: logging to stderr and a shutdown flag raised by Ctrl-C / SIGTERM.
 //! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
 //!   separate OS processes, records their reports and writes `metrics.json`.
+//! - [`recorder`]: per-robot CSV time series (telemetry, ground truth).
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 
@@ -16,3 +17,4 @@ pub mod launcher;
 pub mod metrics;
 pub mod net;
 pub mod process;
+pub mod recorder;

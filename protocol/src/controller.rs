@@ -28,6 +28,15 @@ pub struct WalkSettings {
     pub gait_start_s: f64,
     /// MPC every this many control ticks (5 × 2 ms = 100 Hz).
     pub mpc_period_ticks: u64,
+    /// Acceleration limit applied to the velocity command (vx, vy).
+    pub max_accel_m_s2: f64,
+    /// Angular acceleration limit applied to the heading-rate command.
+    pub max_yaw_accel_rad_s2: f64,
+    /// The MPC tracks a reference pose integrated from the command, kept within this distance
+    /// of the robot (so that drift is corrected but a push is not fought forever).
+    pub max_pose_error_m: f64,
+    /// Same for the heading.
+    pub max_yaw_error_rad: f64,
     /// MPC weights and limits.
     pub mpc: MpcSettings,
     /// Low-level gains.
@@ -42,6 +51,10 @@ impl Default for WalkSettings {
             body_height_m: 0.33,
             gait_start_s: 0.5,
             mpc_period_ticks: 5,
+            max_accel_m_s2: 0.2,
+            max_yaw_accel_rad_s2: 0.5,
+            max_pose_error_m: 0.1,
+            max_yaw_error_rad: 0.2,
             mpc: MpcSettings::default(),
             low_level: LowLevelGains::default(),
         }

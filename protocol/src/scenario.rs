@@ -645,6 +645,10 @@ impl Scenario {
         }
         positive("controller.walk.swing_height_m", w.swing_height_m)?;
         positive("controller.walk.body_height_m", w.body_height_m)?;
+        positive("controller.walk.max_accel_m_s2", w.max_accel_m_s2)?;
+        positive("controller.walk.max_yaw_accel_rad_s2", w.max_yaw_accel_rad_s2)?;
+        positive("controller.walk.max_pose_error_m", w.max_pose_error_m)?;
+        positive("controller.walk.max_yaw_error_rad", w.max_yaw_error_rad)?;
         if w.mpc_period_ticks == 0 {
             return Err(invalid("controller.walk.mpc_period_ticks", "0 (must be >= 1)"));
         }

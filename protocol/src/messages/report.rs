@@ -22,6 +22,14 @@ pub struct Telemetry {
     pub base_height_m: f64,
     /// ZMP margin inside the stance polygon (None when standing or with < 3 stance feet).
     pub zmp_margin_m: Option<f64>,
+    /// ZMP (x, y) in the world (walking only).
+    pub zmp_xy_m: Option<[f64; 2]>,
+    /// Legs in stance by the schedule (FL, FR, RL, RR).
+    pub stance: [bool; 4],
+    /// Foot positions (x, y) in the world (FL, FR, RL, RR).
+    pub feet_xy_m: [[f64; 2]; 4],
+    /// CoM (x, y) in the world.
+    pub com_xy_m: [f64; 2],
 }
 
 /// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.
