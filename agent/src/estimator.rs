@@ -52,8 +52,10 @@ pub fn estimate(frame: &SensorFrame, kin: &LegKinematics, model: &BodyModel) -> 
     let com_b = model.com_offset_b;
     let com = base_pos + rot * com_b;
     let com_vel = base_vel + rot * omega_b.cross(&com_b);
-    let q: [[f64; 3]; 4] = std::array::from_fn(|l| std::array::from_fn(|j| frame.leg_q_rad[3 * l + j]));
-    let dq: [[f64; 3]; 4] = std::array::from_fn(|l| std::array::from_fn(|j| frame.leg_dq_rad_s[3 * l + j]));
+    let q: [[f64; 3]; 4] =
+        std::array::from_fn(|l| std::array::from_fn(|j| frame.leg_q_rad[3 * l + j]));
+    let dq: [[f64; 3]; 4] =
+        std::array::from_fn(|l| std::array::from_fn(|j| frame.leg_dq_rad_s[3 * l + j]));
     let mut feet_b = [Vector3::zeros(); 4];
     let mut jac = [Matrix3::zeros(); 4];
     for leg in 0..4 {

@@ -80,7 +80,12 @@ mod tests {
     #[test]
     fn eq4_rotates_and_predicts_the_com_at_touch_down() {
         let i = input(0.2);
-        let w = world(&i, Vector3::new(1.0, 2.0, 0.33), std::f64::consts::FRAC_PI_2, 0.1);
+        let w = world(
+            &i,
+            Vector3::new(1.0, 2.0, 0.33),
+            std::f64::consts::FRAC_PI_2,
+            0.1,
+        );
         // Facing +y: the foot is 0.40 m ahead (+y) and 0.134 m to the left (−x), plus 0.02 m of travel.
         assert!((w.x - (1.0 - 0.134)).abs() < 1e-12, "{w}");
         assert!((w.y - (2.0 + 0.40 + 0.02)).abs() < 1e-12, "{w}");

@@ -132,7 +132,10 @@ mod tests {
         for s in 0..n {
             let t = 4.0 * s as f64 / n as f64;
             let swinging: Vec<usize> = (0..4).filter(|&l| !g.in_stance(l, t)).collect();
-            assert!(swinging.len() <= 1, "two legs in the air at t = {t}: {swinging:?}");
+            assert!(
+                swinging.len() <= 1,
+                "two legs in the air at t = {t}: {swinging:?}"
+            );
             for &l in &swinging {
                 swing_time[l] += 4.0 / n as f64;
                 if order.last() != Some(&l) {
@@ -158,7 +161,10 @@ mod tests {
             let t = s as f64 * 0.003;
             assert_eq!(g.in_stance(0, t), g.in_stance(3, t));
             assert_eq!(g.in_stance(1, t), g.in_stance(2, t));
-            assert!(g.in_stance(0, t) || g.in_stance(1, t), "flight phase at {t}");
+            assert!(
+                g.in_stance(0, t) || g.in_stance(1, t),
+                "flight phase at {t}"
+            );
         }
     }
 
@@ -171,7 +177,10 @@ mod tests {
         // RL lifts off at 0.2 s and lands at 0.6 s: stages centred in (0.2, 0.6) are swing.
         assert!(plan[4][2] && !plan[5][2] && !plan[14][2]);
         match g.leg_phase(2, 0.4) {
-            LegPhase::Swing { progress, remaining_s } => {
+            LegPhase::Swing {
+                progress,
+                remaining_s,
+            } => {
                 assert!((progress - 0.5).abs() < 1e-9 && (remaining_s - 0.2).abs() < 1e-9)
             }
             other => panic!("{other:?}"),

@@ -12,7 +12,6 @@ use crate::swing::swing_point;
 use nalgebra::{Vector2, Vector3};
 pub use pacc_protocol::controller::{GaitKind, WalkSettings};
 
-
 /// Per-tick diagnostics of the walking controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WalkDiag {
@@ -77,7 +76,9 @@ impl Locomotion {
 
     /// Advances the reference pose to `t` with the command, clamped near the robot.
     fn reference_pose(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> (Vector3<f64>, f64) {
-        let (mut p, last) = self.ref_pose.unwrap_or((Vector3::new(est.com.x, est.com.y, est.rpy.z), t));
+        let (mut p, last) = self
+            .ref_pose
+            .unwrap_or((Vector3::new(est.com.x, est.com.y, est.rpy.z), t));
         let dt = (t - last).max(0.0);
         let v = rot_z(p.z) * Vector3::new(cmd[0], cmd[1], 0.0);
         p.x += dt * v.x;
@@ -87,7 +88,10 @@ impl Locomotion {
         if e.norm() > self.settings.max_pose_error_m {
             e *= self.settings.max_pose_error_m / e.norm();
         }
-        let yaw_err = (p.z - est.rpy.z).clamp(-self.settings.max_yaw_error_rad, self.settings.max_yaw_error_rad);
+        let yaw_err = (p.z - est.rpy.z).clamp(
+            -self.settings.max_yaw_error_rad,
+            self.settings.max_yaw_error_rad,
+        );
         let p = Vector3::new(est.com.x + e.x, est.com.y + e.y, est.rpy.z + yaw_err);
         self.ref_pose = Some((p, t));
         (p, t)
@@ -166,7 +170,11 @@ impl Locomotion {
         for k in 0..n {
             let yaw_k = yaw0 + k as f64 * dt * cmd[2];
             lin_yaw.push(if k == 0 { est.rpy.z } else { yaw_k });
-            lin_r.push(if k == 0 { est.com } else { Vector3::new(r.x, r.y, com_z_ref) });
+            lin_r.push(if k == 0 {
+                est.com
+            } else {
+                Vector3::new(r.x, r.y, com_z_ref)
+            });
             let v_w = rot_z(yaw_k) * v_h;
             r += dt * v_w;
             let yaw_next = yaw0 + (k + 1) as f64 * dt * cmd[2];
@@ -181,10 +189,17 @@ impl Locomotion {
         let mut foot_ref = vec![[Vector3::zeros(); 4]; n];
         for leg in 0..4 {
             let (td_in, lo_z) = match self.gait.leg_phase(leg, tg) {
-                LegPhase::Stance { remaining_s } => (remaining_s + self.gait.swing_s(), est.feet_w[leg].z),
+                LegPhase::Stance { remaining_s } => {
+                    (remaining_s + self.gait.swing_s(), est.feet_w[leg].z)
+                }
                 LegPhase::Swing { remaining_s, .. } => (remaining_s, self.lift_off[leg].z),
             };
-            let target = footholds::world(&self.foothold_input(leg, cmd, lo_z), est.com, est.rpy.z, td_in);
+            let target = footholds::world(
+                &self.foothold_input(leg, cmd, lo_z),
+                est.com,
+                est.rpy.z,
+                td_in,
+            );
             let mut landed = false;
             let mut prev = stance_now[leg];
             for k in 0..n {
@@ -232,25 +247,34 @@ impl Locomotion {
         for leg in 0..4 {
             let torque = match phases[leg] {
                 LegPhase::Stance { .. } => {
-                    let nominal = Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
+                    let nominal =
+                        Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
                     let f = plan
                         .and_then(|(tp, p)| {
-                            let j = (((t - tp) / dt).floor().max(0.0) as usize).min(p.forces.len() - 1);
-                            (j..p.forces.len().min(j + 2)).find(|&j| p.contacts[j][leg]).map(|j| p.forces[j][leg])
+                            let j =
+                                (((t - tp) / dt).floor().max(0.0) as usize).min(p.forces.len() - 1);
+                            (j..p.forces.len().min(j + 2))
+                                .find(|&j| p.contacts[j][leg])
+                                .map(|j| p.forces[j][leg])
                         })
                         .unwrap_or(nominal);
                     self.lift_off[leg] = est.feet_w[leg];
                     f_sum += f;
                     stance_torques(est, leg, &f)
                 }
-                LegPhase::Swing { progress, remaining_s } => {
+                LegPhase::Swing {
+                    progress,
+                    remaining_s,
+                } => {
                     let heuristic = footholds::world(
                         &self.foothold_input(leg, cmd, self.lift_off[leg].z),
                         est.com,
                         est.rpy.z,
                         remaining_s,
                     );
-                    let target = plan.and_then(|(_, p)| p.footholds[leg]).unwrap_or(heuristic);
+                    let target = plan
+                        .and_then(|(_, p)| p.footholds[leg])
+                        .unwrap_or(heuristic);
                     let (p, v) = swing_point(
                         self.lift_off[leg],
                         target,
@@ -258,12 +282,23 @@ impl Locomotion {
                         progress,
                         self.gait.swing_s(),
                     );
-                    swing_torques(est, leg, &p, &v, &self.settings.low_level, self.model.leg_swing_mass_kg)
+                    swing_torques(
+                        est,
+                        leg,
+                        &p,
+                        &v,
+                        &self.settings.low_level,
+                        self.model.leg_swing_mass_kg,
+                    )
                 }
             };
             tau[3 * leg..3 * leg + 3].copy_from_slice(torque.as_slice());
         }
-        clip(&mut tau, self.model.torque_limit_nm, self.settings.low_level.torque_fraction);
+        clip(
+            &mut tau,
+            self.model.torque_limit_nm,
+            self.settings.low_level.torque_fraction,
+        );
         let h = (est.com.z - self.ground_z(est, &stance)).max(0.1);
         let m = self.model.mass_kg;
         let zmp = est.com.xy() - h / (m * GRAVITY_M_S2) * f_sum.xy();
@@ -278,8 +313,16 @@ impl Locomotion {
 
 /// Signed distance of `p` inside the convex polygon of the stance feet (positive inside);
 /// None with fewer than three stance feet.
-pub fn polygon_margin(p: &Vector2<f64>, feet: &[Vector3<f64>; 4], stance: &[bool; 4]) -> Option<f64> {
-    let legs: Vec<usize> = crate::mpc::problem::CCW_LEGS.iter().copied().filter(|l| stance[*l]).collect();
+pub fn polygon_margin(
+    p: &Vector2<f64>,
+    feet: &[Vector3<f64>; 4],
+    stance: &[bool; 4],
+) -> Option<f64> {
+    let legs: Vec<usize> = crate::mpc::problem::CCW_LEGS
+        .iter()
+        .copied()
+        .filter(|l| stance[*l])
+        .collect();
     if legs.len() < 3 {
         return None;
     }
@@ -313,6 +356,9 @@ mod tests {
         // Without FL the triangle FR–RL–RR: the centre lies on the FR–RL diagonal.
         let m = polygon_margin(&Vector2::new(0.0, 0.0), &feet, &[false, true, true, true]).unwrap();
         assert!(m.abs() < 1e-12);
-        assert_eq!(polygon_margin(&Vector2::zeros(), &feet, &[true, false, false, true]), None);
+        assert_eq!(
+            polygon_margin(&Vector2::zeros(), &feet, &[true, false, false, true]),
+            None
+        );
     }
 }

@@ -6,7 +6,6 @@ use crate::geometry::GRAVITY_M_S2;
 use nalgebra::Vector3;
 pub use pacc_protocol::controller::LowLevelGains;
 
-
 /// Stance leg: the joint torques that make `leg` push the ground with the GRF `f_world`.
 pub fn stance_torques(est: &Estimate, leg: usize, f_world: &Vector3<f64>) -> Vector3<f64> {
     -(est.jac[leg].transpose() * (est.rot.transpose() * f_world))
@@ -28,7 +27,9 @@ pub fn swing_torques(
     let j = &est.jac[leg];
     let v_b = j * Vector3::from(est.dq[leg]);
     let gravity_b = rt * Vector3::new(0.0, 0.0, leg_mass_kg * GRAVITY_M_S2);
-    let f = gains.kp_swing_n_per_m * (p_des_b - est.feet_b[leg]) + gains.kd_swing_n_s_per_m * (v_des_b - v_b) + gravity_b;
+    let f = gains.kp_swing_n_per_m * (p_des_b - est.feet_b[leg])
+        + gains.kd_swing_n_s_per_m * (v_des_b - v_b)
+        + gravity_b;
     j.transpose() * f
 }
 

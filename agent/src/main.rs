@@ -210,7 +210,9 @@ fn main() -> Result<()> {
     let st = agent.stats();
     let mut solve = st.solve_ms.clone();
     solve.sort_by(f64::total_cmp);
-    let pct = |p: f64| (!solve.is_empty()).then(|| solve[((solve.len() - 1) as f64 * p).round() as usize]);
+    let pct = |p: f64| {
+        (!solve.is_empty()).then(|| solve[((solve.len() - 1) as f64 * p).round() as usize])
+    };
     let report = AgentReport {
         robot: id,
         ticks_answered: answered,
@@ -221,7 +223,8 @@ fn main() -> Result<()> {
         mpc_failures: st.mpc_failures,
         mpc_solves: solve.len() as u64,
         zmp_margin_min_m: (st.zmp_ticks > 0).then_some(st.zmp_margin_min_m),
-        zmp_inside_fraction: (st.zmp_ticks > 0).then(|| st.zmp_inside_ticks as f64 / st.zmp_ticks as f64),
+        zmp_inside_fraction: (st.zmp_ticks > 0)
+            .then(|| st.zmp_inside_ticks as f64 / st.zmp_ticks as f64),
     };
     session
         .put(keys.robot(id, RobotChannel::Report), encode(&report))

@@ -46,7 +46,9 @@ impl BodyModel {
             let thigh_mid = (thigh_origin + knee) * 0.5;
             let calf_mid = (knee + foot) * 0.5;
             m += robot.hip.mass_kg + robot.thigh.mass_kg + robot.calf.mass_kg;
-            mc += hip_com * robot.hip.mass_kg + thigh_mid * robot.thigh.mass_kg + calf_mid * robot.calf.mass_kg;
+            mc += hip_com * robot.hip.mass_kg
+                + thigh_mid * robot.thigh.mass_kg
+                + calf_mid * robot.calf.mass_kg;
         }
         let pts = arm.zero_pose_points();
         let sign = match mount {
@@ -66,7 +68,9 @@ impl BodyModel {
         Self {
             mass_kg: m,
             com_offset_b: com,
-            inertia_b: Matrix3::new(i[0][0], i[0][1], i[0][2], i[1][0], i[1][1], i[1][2], i[2][0], i[2][1], i[2][2]),
+            inertia_b: Matrix3::new(
+                i[0][0], i[0][1], i[0][2], i[1][0], i[1][1], i[1][2], i[2][0], i[2][1], i[2][2],
+            ),
             home_feet_b,
             torque_limit_nm: robot.torque_limit_nm,
             leg_swing_mass_kg: robot.thigh.mass_kg + robot.calf.mass_kg,
@@ -87,7 +91,12 @@ mod tests {
         let front = BodyModel::new(&r, &a, ArmMount::Front);
         let back = BodyModel::new(&r, &a, ArmMount::Back);
         assert!((front.mass_kg - (r.mass_kg() + a.mass_kg())).abs() < 1e-9);
-        assert!(front.com_offset_b.x > back.com_offset_b.x + 0.03, "{} {}", front.com_offset_b, back.com_offset_b);
+        assert!(
+            front.com_offset_b.x > back.com_offset_b.x + 0.03,
+            "{} {}",
+            front.com_offset_b,
+            back.com_offset_b
+        );
         assert!(front.com_offset_b.x.abs() < 0.06 && front.com_offset_b.z.abs() < 0.05);
     }
 }

@@ -59,7 +59,6 @@ impl BaseState {
     }
 }
 
-
 /// Rigid-body numbers the MPC needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcModel {

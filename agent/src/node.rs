@@ -85,7 +85,9 @@ pub struct Agent {
 impl Agent {
     /// The agent of robot `id` in `scenario`.
     pub fn new(scenario: &Scenario, id: RobotId) -> Result<Self, AgentError> {
-        let spec = scenario.robot_spec(id.0).ok_or(AgentError::UnknownRobot(id))?;
+        let spec = scenario
+            .robot_spec(id.0)
+            .ok_or(AgentError::UnknownRobot(id))?;
         let c = &scenario.controller;
         let model = BodyModel::new(&scenario.robot, &scenario.arm, spec.arm_mount);
         let controller = match c.kind {
@@ -95,7 +97,9 @@ impl Agent {
                 c.stand_kp_nm_per_rad,
                 c.stand_kd_nm_s_per_rad,
             )),
-            ControllerKind::Walk => Controller::Walk(Box::new(Locomotion::new(model.clone(), c.walk.clone()))),
+            ControllerKind::Walk => {
+                Controller::Walk(Box::new(Locomotion::new(model.clone(), c.walk.clone())))
+            }
         };
         Ok(Self {
             id,
@@ -149,7 +153,9 @@ impl Agent {
     /// Whether the agent should wait for a velocity window before answering `tick`: only a
     /// leader robot in lockstep, and only while no window covers the tick.
     pub fn needs_cmd_vel(&self, tick: u64) -> bool {
-        self.role == Role::Leader && self.step_mode == StepMode::Lockstep && self.windows.lookup(tick).is_none()
+        self.role == Role::Leader
+            && self.step_mode == StepMode::Lockstep
+            && self.windows.lookup(tick).is_none()
     }
 
     /// The tick of the outstanding MPC request whose plan must be installed before stepping
@@ -183,7 +189,9 @@ impl Agent {
     /// `mpc_period_ticks` ticks).
     pub fn mpc_request(&mut self, frame: &SensorFrame) -> Option<MpcRequest> {
         let cmd = self.command_for(frame.tick);
-        let Controller::Walk(l) = &mut self.controller else { return None };
+        let Controller::Walk(l) = &mut self.controller else {
+            return None;
+        };
         let period = l.settings().mpc_period_ticks;
         if !frame.tick.is_multiple_of(period) {
             return None;
@@ -226,19 +234,22 @@ impl Agent {
             mode: CommandMode::Torque,
             tau_nm: tau.to_vec(),
         };
-        let telemetry = frame.tick.is_multiple_of(self.telemetry_every).then(|| Telemetry {
-            robot: self.id,
-            tick: frame.tick,
-            sim_time_s: frame.sim_time_s,
-            controller: name.into(),
-            cmd_vel: cmd,
-            base_height_m: est.base_pos.z,
-            zmp_margin_m: self.last_zmp_margin,
-            zmp_xy_m: self.last_zmp,
-            stance: self.last_stance,
-            feet_xy_m: est.feet_w.map(|f| [f.x, f.y]),
-            com_xy_m: [est.com.x, est.com.y],
-        });
+        let telemetry = frame
+            .tick
+            .is_multiple_of(self.telemetry_every)
+            .then(|| Telemetry {
+                robot: self.id,
+                tick: frame.tick,
+                sim_time_s: frame.sim_time_s,
+                controller: name.into(),
+                cmd_vel: cmd,
+                base_height_m: est.base_pos.z,
+                zmp_margin_m: self.last_zmp_margin,
+                zmp_xy_m: self.last_zmp,
+                stance: self.last_stance,
+                feet_xy_m: est.feet_w.map(|f| [f.x, f.y]),
+                com_xy_m: [est.com.x, est.com.y],
+            });
         (command, telemetry)
     }
 }

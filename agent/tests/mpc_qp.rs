@@ -59,11 +59,19 @@ fn crawl_plans_carry_the_weight_respect_friction_and_keep_footholds_nominal() {
         let plan = mpc.solve(&input);
         assert_eq!(plan.status, MpcStatus::Solved, "t = {t}");
         let fz: f64 = plan.forces[0].iter().map(|f| f.z).sum();
-        assert!((fz - weight).abs() < 0.05 * weight, "t = {t}: Σfz = {fz}, weight {weight}");
+        assert!(
+            (fz - weight).abs() < 0.05 * weight,
+            "t = {t}: Σfz = {fz}, weight {weight}"
+        );
         for (k, stage) in plan.forces.iter().enumerate() {
             for (leg, f) in stage.iter().enumerate() {
                 if plan.contacts[k][leg] {
-                    assert!(f.z >= -1e-6 && f.x.abs() <= 0.5 * f.z + 1e-4 && f.y.abs() <= 0.5 * f.z + 1e-4, "t {t} k {k} leg {leg}: {f}");
+                    assert!(
+                        f.z >= -1e-6
+                            && f.x.abs() <= 0.5 * f.z + 1e-4
+                            && f.y.abs() <= 0.5 * f.z + 1e-4,
+                        "t {t} k {k} leg {leg}: {f}"
+                    );
                 } else {
                     assert_eq!(*f, Vector3::zeros());
                 }
@@ -72,11 +80,18 @@ fn crawl_plans_carry_the_weight_respect_friction_and_keep_footholds_nominal() {
         for leg in 0..4 {
             if let Some(p) = plan.footholds[leg] {
                 let k = (0..input.contacts.len())
-                    .find(|&k| input.contacts[k][leg] && (k == 0 && !input.stance_now[leg] || k > 0 && !input.contacts[k - 1][leg]))
+                    .find(|&k| {
+                        input.contacts[k][leg]
+                            && (k == 0 && !input.stance_now[leg]
+                                || k > 0 && !input.contacts[k - 1][leg])
+                    })
                     .expect("landing stage");
                 let r = input.foot_ref[k][leg];
                 let d = ((p.x - r.x).powi(2) + (p.y - r.y).powi(2)).sqrt();
-                assert!(d < 0.08, "t = {t} leg {leg}: foothold {p} vs nominal {r} ({d:.3} m)");
+                assert!(
+                    d < 0.08,
+                    "t = {t} leg {leg}: foothold {p} vs nominal {r} ({d:.3} m)"
+                );
             }
         }
         let slack: f64 = plan.zmp_slack.iter().sum();
@@ -92,13 +107,19 @@ fn debug_print_plan() {
     let settings = WalkSettings::default();
     let mut loco = Locomotion::new(model.clone(), settings.clone());
     let mut mpc = Mpc::new(loco.mpc_model(), settings.mpc.clone());
-    let t: f64 = std::env::var("T").ok().and_then(|v| v.parse().ok()).unwrap_or(0.55);
+    let t: f64 = std::env::var("T")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0.55);
     let est = standing_estimate(&model, &robot, 0.0);
     let _ = loco.mpc_input(&est, 0.0, [0.0; 3]);
     let est = standing_estimate(&model, &robot, t);
     let input = loco.mpc_input(&est, t, [0.0; 3]);
     let plan = mpc.solve(&input);
-    println!("status {:?} it {} x0 {:?}", plan.status, plan.iterations, input.x0);
+    println!(
+        "status {:?} it {} x0 {:?}",
+        plan.status, plan.iterations, input.x0
+    );
     for k in 0..plan.forces.len() {
         let fz: f64 = plan.forces[k].iter().map(|f| f.z).sum();
         let s = plan.states[k];

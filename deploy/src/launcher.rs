@@ -11,10 +11,10 @@
 use crate::metrics::{Metrics, ProcessOutcome};
 use crate::net::ZenohArgs;
 use crate::process::Shutdown;
+use crate::recorder::Recorder;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::clock::{Clock, RunState};
-use crate::recorder::Recorder;
 use pacc_protocol::messages::report::{AgentReport, GroundTruth, SimReport, Telemetry};
 use pacc_protocol::scenario::Scenario;
 use pacc_protocol::{decode, WorldName};
@@ -320,7 +320,9 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut agent_reports: Vec<AgentReport> = Vec::new();
     let mut problem: Option<String> = None;
     let mut interrupted_at: Option<Instant> = None;
-    let mut handle = |rec: Record, sim_report: &mut Option<SimReport>, agents: &mut Vec<AgentReport>| match rec {
+    let mut handle = |rec: Record,
+                      sim_report: &mut Option<SimReport>,
+                      agents: &mut Vec<AgentReport>| match rec {
         Record::Telemetry(t) => recorder.telemetry(&t),
         Record::Truth(g) => recorder.ground_truth(&g),
         Record::Sim(r) => *sim_report = Some(r),
@@ -395,7 +397,10 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     drop(handle);
     recorder.flush();
     if recorder.write_errors > 0 {
-        tracing::warn!(errors = recorder.write_errors, "some CSV rows could not be written");
+        tracing::warn!(
+            errors = recorder.write_errors,
+            "some CSV rows could not be written"
+        );
     }
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut termed = false;

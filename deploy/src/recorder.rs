@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 pub const TELEMETRY_HEADER: &str =
     "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m";
 /// Header of `robot-<id>-ground-truth.csv`.
-pub const GROUND_TRUTH_HEADER: &str = "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s";
+pub const GROUND_TRUTH_HEADER: &str =
+    "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s";
 
 /// Writes the CSVs of a run into its output folder.
 pub struct Recorder {
@@ -45,7 +46,8 @@ impl Recorder {
         header: &str,
     ) -> Option<&'a mut BufWriter<File>> {
         if !map.contains_key(&id) {
-            let mut f = BufWriter::new(File::create(dir.join(format!("robot-{id}-{what}.csv"))).ok()?);
+            let mut f =
+                BufWriter::new(File::create(dir.join(format!("robot-{id}-{what}.csv"))).ok()?);
             writeln!(f, "{header}").ok()?;
             map.insert(id, f);
         }
@@ -56,7 +58,11 @@ impl Recorder {
     pub fn telemetry(&mut self, t: &Telemetry) {
         let zmp = t.zmp_xy_m;
         let s = t.stance.map(|b| u8::from(b));
-        let feet: Vec<String> = t.feet_xy_m.iter().map(|f| format!("{},{}", f[0], f[1])).collect();
+        let feet: Vec<String> = t
+            .feet_xy_m
+            .iter()
+            .map(|f| format!("{},{}", f[0], f[1]))
+            .collect();
         let row = format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.tick,
@@ -77,8 +83,14 @@ impl Recorder {
             t.com_xy_m[1],
             feet.join(",")
         );
-        let ok = Self::file(&self.dir, &mut self.telemetry, t.robot.0, "telemetry", TELEMETRY_HEADER)
-            .is_some_and(|f| writeln!(f, "{row}").is_ok());
+        let ok = Self::file(
+            &self.dir,
+            &mut self.telemetry,
+            t.robot.0,
+            "telemetry",
+            TELEMETRY_HEADER,
+        )
+        .is_some_and(|f| writeln!(f, "{row}").is_ok());
         if !ok {
             self.write_errors += 1;
         }
@@ -89,9 +101,18 @@ impl Recorder {
         let [x, y, z] = g.base_pos_m;
         let [r, p, yaw] = g.base_rpy_rad;
         let [vx, vy, vz] = g.base_lin_vel_m_s;
-        let row = format!("{},{},{x},{y},{z},{r},{p},{yaw},{vx},{vy},{vz}", g.tick, g.sim_time_s);
-        let ok = Self::file(&self.dir, &mut self.truth, g.robot.0, "ground-truth", GROUND_TRUTH_HEADER)
-            .is_some_and(|f| writeln!(f, "{row}").is_ok());
+        let row = format!(
+            "{},{},{x},{y},{z},{r},{p},{yaw},{vx},{vy},{vz}",
+            g.tick, g.sim_time_s
+        );
+        let ok = Self::file(
+            &self.dir,
+            &mut self.truth,
+            g.robot.0,
+            "ground-truth",
+            GROUND_TRUTH_HEADER,
+        )
+        .is_some_and(|f| writeln!(f, "{row}").is_ok());
         if !ok {
             self.write_errors += 1;
         }

@@ -56,8 +56,14 @@ fn main() -> Result<()> {
         LeaderKind::Robot => {
             let ids = scenario.leader_robots();
             let first = *ids.first().context("no leader robot in the scenario")?;
-            let start = scenario.robot_spec(first).map(|r| r.start).unwrap_or_default();
-            let keys: Vec<String> = ids.iter().map(|id| keys.robot(RobotId(*id), RobotChannel::CmdVel)).collect();
+            let start = scenario
+                .robot_spec(first)
+                .map(|r| r.start)
+                .unwrap_or_default();
+            let keys: Vec<String> = ids
+                .iter()
+                .map(|id| keys.robot(RobotId(*id), RobotChannel::CmdVel))
+                .collect();
             (keys, start)
         }
         LeaderKind::Human => (vec![keys.human_cmd_vel()], Pose2::default()),

@@ -412,7 +412,12 @@ impl Scenario {
     /// The robots that follow the operator's velocity commands.
     pub fn leader_robots(&self) -> Vec<u16> {
         match self.leader.kind {
-            LeaderKind::Robot => self.robots.iter().filter(|r| r.role == Role::Leader).map(|r| r.id).collect(),
+            LeaderKind::Robot => self
+                .robots
+                .iter()
+                .filter(|r| r.role == Role::Leader)
+                .map(|r| r.id)
+                .collect(),
             LeaderKind::Human => Vec::new(),
         }
     }
@@ -507,7 +512,10 @@ impl Scenario {
                 }
                 if let Some(id) = self.leader.robot {
                     if !leaders.iter().any(|l| l.id == id) {
-                        return Err(invalid("leader.robot", format!("{id} (not a robot with role \"leader\")")));
+                        return Err(invalid(
+                            "leader.robot",
+                            format!("{id} (not a robot with role \"leader\")"),
+                        ));
                     }
                 }
             }
@@ -635,22 +643,37 @@ impl Scenario {
         }
         let w = &self.controller.walk;
         if w.mpc.horizon < 2 || w.mpc.horizon > 100 {
-            return Err(invalid("controller.walk.mpc.horizon", format!("{} (2..=100)", w.mpc.horizon)));
+            return Err(invalid(
+                "controller.walk.mpc.horizon",
+                format!("{} (2..=100)", w.mpc.horizon),
+            ));
         }
         positive("controller.walk.mpc.dt_s", w.mpc.dt_s)?;
         positive("controller.walk.mpc.tolerance", w.mpc.tolerance)?;
-        positive("controller.walk.mpc.f_max_fraction_of_weight", w.mpc.f_max_fraction_of_weight)?;
+        positive(
+            "controller.walk.mpc.f_max_fraction_of_weight",
+            w.mpc.f_max_fraction_of_weight,
+        )?;
         if !(w.mpc.zmp_margin_m.is_finite() && w.mpc.zmp_margin_m >= 0.0) {
-            return Err(invalid("controller.walk.mpc.zmp_margin_m", format!("{} (must be >= 0)", w.mpc.zmp_margin_m)));
+            return Err(invalid(
+                "controller.walk.mpc.zmp_margin_m",
+                format!("{} (must be >= 0)", w.mpc.zmp_margin_m),
+            ));
         }
         positive("controller.walk.swing_height_m", w.swing_height_m)?;
         positive("controller.walk.body_height_m", w.body_height_m)?;
         positive("controller.walk.max_accel_m_s2", w.max_accel_m_s2)?;
-        positive("controller.walk.max_yaw_accel_rad_s2", w.max_yaw_accel_rad_s2)?;
+        positive(
+            "controller.walk.max_yaw_accel_rad_s2",
+            w.max_yaw_accel_rad_s2,
+        )?;
         positive("controller.walk.max_pose_error_m", w.max_pose_error_m)?;
         positive("controller.walk.max_yaw_error_rad", w.max_yaw_error_rad)?;
         if w.mpc_period_ticks == 0 {
-            return Err(invalid("controller.walk.mpc_period_ticks", "0 (must be >= 1)"));
+            return Err(invalid(
+                "controller.walk.mpc_period_ticks",
+                "0 (must be >= 1)",
+            ));
         }
         if self.controller.telemetry_every_ticks == 0 {
             return Err(invalid(

@@ -113,7 +113,11 @@ impl StatsAccumulator {
             max_abs_pitch_rad: self.max_pitch,
             yaw_change_rad: self.yaw_unwrapped,
             lateral_drift_m: -yaw0.sin() * dx + yaw0.cos() * dy,
-            mean_vx_m_s: if self.n > 0 { self.sum_vx / self.n as f64 } else { 0.0 },
+            mean_vx_m_s: if self.n > 0 {
+                self.sum_vx / self.n as f64
+            } else {
+                0.0
+            },
             missed_ticks: self.missed_ticks,
             bad_messages: self.bad_messages,
             damped_ticks: self.damped_ticks,

@@ -45,6 +45,7 @@ struct SensorAdr {
 #[derive(Debug, Clone)]
 struct RobotHandles {
     id: RobotId,
+    feet: [usize; N_LEGS],
     qpos_adr: usize,
     dof_adr: usize,
     leg_qpos: [usize; N_LEG_JOINTS],
@@ -203,6 +204,47 @@ impl World {
     }
 }
 
+impl World {
+    /// Puts robot `idx` at a pose with the given leg joint angles and recomputes kinematics
+    /// (for tests that compare the agent's models with MuJoCo's).
+    pub fn set_configuration(
+        &mut self,
+        idx: usize,
+        pos: [f64; 3],
+        quat_wxyz: [f64; 4],
+        leg_q: &[f64; N_LEG_JOINTS],
+    ) {
+        let r = self.robots[idx].clone();
+        let qpos = self.data.qpos_mut();
+        qpos[r.qpos_adr..r.qpos_adr + 3].copy_from_slice(&pos);
+        qpos[r.qpos_adr + 3..r.qpos_adr + 7].copy_from_slice(&quat_wxyz);
+        for (adr, q) in r.leg_qpos.iter().zip(leg_q) {
+            qpos[*adr] = *q;
+        }
+        self.data.forward();
+    }
+
+    /// World position of robot `idx`'s foot sphere centre.
+    pub fn foot_position(&self, idx: usize, leg: usize) -> [f64; 3] {
+        self.data.geom_xpos()[self.robots[idx].feet[leg]]
+    }
+
+    /// World-frame translational Jacobian of the foot centre w.r.t. the leg's three joints
+    /// (3×3, row-major).
+    pub fn foot_jacobian(&self, idx: usize, leg: usize) -> [[f64; 3]; 3] {
+        let r = &self.robots[idx];
+        let (jacp, _) = self.data.jac_geom(true, false, r.feet[leg]);
+        let nv = self.data.qvel().len();
+        let mut j = [[0.0; 3]; 3];
+        for (row, jr) in j.iter_mut().enumerate() {
+            for (col, v) in jr.iter_mut().enumerate() {
+                *v = jacp[row * nv + r.leg_dof[3 * leg + col]];
+            }
+        }
+        j
+    }
+}
+
 fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHandles, BuildError> {
     let n = Names::new(id);
     let find =
@@ -239,12 +281,17 @@ fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHan
         arm_q[j] = sensor(format!("arm_q_{j}"))?;
         arm_dq[j] = sensor(format!("arm_dq_{j}"))?;
     }
+    let mut feet = [0; N_LEGS];
+    for (leg, f) in feet.iter_mut().enumerate() {
+        *f = find(MjtObjBase::mjOBJ_GEOM, n.foot(leg))?;
+    }
     let mut touch = [0; N_LEGS];
     for (leg, t) in touch.iter_mut().enumerate() {
         *t = sensor(format!("touch_{leg}"))?;
     }
     Ok(RobotHandles {
         id,
+        feet,
         qpos_adr: model.jnt_qposadr()[root] as usize,
         dof_adr: model.jnt_dofadr()[root] as usize,
         leg_qpos,

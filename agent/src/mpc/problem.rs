@@ -89,7 +89,11 @@ impl Layout {
             for k in 0..n_y {
                 let now = contacts[k][leg];
                 if now && !prev {
-                    landings.push(Landing { leg, stage: k, var: n });
+                    landings.push(Landing {
+                        leg,
+                        stage: k,
+                        var: n,
+                    });
                     n += 2;
                     current = Some(landings.len() - 1);
                 }
@@ -116,7 +120,11 @@ impl Layout {
 
     /// The key identifying this pattern (contacts + stance now).
     pub fn key(contacts: &[[bool; 4]], stance_now: [bool; 4]) -> Vec<u8> {
-        let bits = |c: &[bool; 4]| c.iter().enumerate().fold(0u8, |a, (i, b)| a | ((*b as u8) << i));
+        let bits = |c: &[bool; 4]| {
+            c.iter()
+                .enumerate()
+                .fold(0u8, |a, (i, b)| a | ((*b as u8) << i))
+        };
         let mut k = vec![bits(&stance_now)];
         k.extend(contacts.iter().map(bits));
         k
@@ -156,7 +164,13 @@ fn foot_ref_at(layout: &Layout, input: &MpcInput, k: usize, leg: usize) -> Vecto
 }
 
 /// Fills `out` with the QP of `input` for `layout`.
-pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSettings, out: &mut QpData) {
+pub fn assemble(
+    layout: &Layout,
+    input: &MpcInput,
+    model: &MpcModel,
+    s: &MpcSettings,
+    out: &mut QpData,
+) {
     let n_y = layout.n_y;
     let dt = s.dt_s;
     let m = model.mass_kg;
@@ -170,7 +184,10 @@ pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSett
     out.q.resize(layout.n_vars, 0.0);
     let a = &mut out.a;
     let b = &mut out.b;
-    let i_inv = model.inertia_b.try_inverse().unwrap_or_else(Matrix3::identity);
+    let i_inv = model
+        .inertia_b
+        .try_inverse()
+        .unwrap_or_else(Matrix3::identity);
     let w_eta = euler_rate_matrix(&input.x0.theta);
     let (roll0, pitch0) = (input.x0.theta.x, input.x0.theta.y);
     let x0 = input.x0.to_array();
@@ -179,15 +196,22 @@ pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSett
     for k in 0..n_y {
         let row = 12 * k;
         let xk1 = layout.state_var[k];
-        let xk = if k == 0 { None } else { Some(layout.state_var[k - 1]) };
+        let xk = if k == 0 {
+            None
+        } else {
+            Some(layout.state_var[k - 1])
+        };
         for i in 0..12 {
             a.push((row + i, xk1 + i, 1.0));
         }
         // Coefficients on x_k (moved to b for k = 0).
-        let on_xk = |a: &mut Vec<(usize, usize, f64)>, b: &mut Vec<f64>, r: usize, c: usize, v: f64| match xk {
-            Some(xk) => a.push((row + r, xk + c, -v)),
-            None => b[row + r] += v * x0[c],
-        };
+        let on_xk =
+            |a: &mut Vec<(usize, usize, f64)>, b: &mut Vec<f64>, r: usize, c: usize, v: f64| {
+                match xk {
+                    Some(xk) => a.push((row + r, xk + c, -v)),
+                    None => b[row + r] += v * x0[c],
+                }
+            };
         for i in 0..12 {
             on_xk(a, b, i, i, 1.0);
         }
@@ -200,8 +224,14 @@ pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSett
         let stance: Vec<usize> = (0..4).filter(|l| layout.contacts[k][*l]).collect();
         let n_st = stance.len().max(1) as f64;
         let f_nom = Vector3::new(0.0, 0.0, m * g / n_st);
-        let f_total = if stance.is_empty() { Vector3::zeros() } else { Vector3::new(0.0, 0.0, m * g) };
-        let rot = rot_z(input.lin_yaw[k]) * crate::geometry::rot_y(pitch0) * crate::geometry::rot_x(roll0);
+        let f_total = if stance.is_empty() {
+            Vector3::zeros()
+        } else {
+            Vector3::new(0.0, 0.0, m * g)
+        };
+        let rot = rot_z(input.lin_yaw[k])
+            * crate::geometry::rot_y(pitch0)
+            * crate::geometry::rot_x(roll0);
         let mk = dt * i_inv * rot.transpose();
         let r_lin = input.lin_r[k];
         // −(r_k − r̄_k) × F̄: coefficient M S(F̄) on r_k, constant −M S(F̄) r̄.
@@ -266,8 +296,14 @@ pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSett
     // zmp_k = r_k,xy − (h / (m g)) Σ f_k,xy   (arm terms zero in the plain MPC)
     let h = input.zmp_height_m;
     for k in 0..n_y {
-        let Some(sv) = layout.slack_var[k] else { continue };
-        let legs: Vec<usize> = CCW_LEGS.iter().copied().filter(|l| layout.contacts[k][*l]).collect();
+        let Some(sv) = layout.slack_var[k] else {
+            continue;
+        };
+        let legs: Vec<usize> = CCW_LEGS
+            .iter()
+            .copied()
+            .filter(|l| layout.contacts[k][*l])
+            .collect();
         for e in 0..legs.len() {
             let (la, lb) = (legs[e], legs[(e + 1) % legs.len()]);
             let pa = foot_ref_at(layout, input, k, la);
@@ -308,8 +344,18 @@ pub fn assemble(layout: &Layout, input: &MpcInput, model: &MpcModel, s: &MpcSett
 
     // ---- Cost, eq. (17) ----
     let w: [f64; 12] = [
-        s.w_theta[0], s.w_theta[1], s.w_theta[2], s.w_pos[0], s.w_pos[1], s.w_pos[2], s.w_omega[0], s.w_omega[1],
-        s.w_omega[2], s.w_vel[0], s.w_vel[1], s.w_vel[2],
+        s.w_theta[0],
+        s.w_theta[1],
+        s.w_theta[2],
+        s.w_pos[0],
+        s.w_pos[1],
+        s.w_pos[2],
+        s.w_omega[0],
+        s.w_omega[1],
+        s.w_omega[2],
+        s.w_vel[0],
+        s.w_vel[1],
+        s.w_vel[2],
     ];
     for k in 0..n_y {
         let xv = layout.state_var[k];

@@ -52,7 +52,11 @@ pub fn clarabel_settings(s: &MpcSettings) -> DefaultSettings<f64> {
 
 /// CSC of the triplets plus, for each triplet, its index in the CSC value array (duplicates
 /// share one entry and are summed).
-pub fn triplets_to_csc(m: usize, n: usize, t: &[(usize, usize, f64)]) -> (CscMatrix<f64>, Vec<usize>) {
+pub fn triplets_to_csc(
+    m: usize,
+    n: usize,
+    t: &[(usize, usize, f64)],
+) -> (CscMatrix<f64>, Vec<usize>) {
     let mut order: Vec<usize> = (0..t.len()).collect();
     order.sort_by_key(|&i| (t[i].1, t[i].0));
     let mut colptr = vec![0usize; n + 1];
@@ -131,7 +135,14 @@ impl Mpc {
                 SupportedConeT::ZeroConeT(layout.n_eq),
                 SupportedConeT::NonnegativeConeT(layout.n_ineq),
             ];
-            let solver = match DefaultSolver::new(&p, &self.data.q, &a, &self.data.b, &cones, clarabel_settings(&self.settings)) {
+            let solver = match DefaultSolver::new(
+                &p,
+                &self.data.q,
+                &a,
+                &self.data.b,
+                &cones,
+                clarabel_settings(&self.settings),
+            ) {
                 Ok(s) => s,
                 // A setup error (bad dimensions or settings) is reported as a failed solve.
                 Err(_) => return failed_plan(input, start),
@@ -150,7 +161,13 @@ impl Mpc {
             );
         } else {
             let c = self.cache.get_mut(&key).expect("cached");
-            assemble(&c.layout, input, &self.model, &self.settings, &mut self.data);
+            assemble(
+                &c.layout,
+                input,
+                &self.model,
+                &self.settings,
+                &mut self.data,
+            );
             c.a_values.iter_mut().for_each(|v| *v = 0.0);
             for (t, &(_, _, v)) in self.data.a.iter().enumerate() {
                 c.a_values[c.a_map[t]] += v;
@@ -197,7 +214,11 @@ impl Mpc {
             contacts: input.contacts.clone(),
             footholds,
             states: states(layout, z),
-            zmp_slack: layout.slack_var.iter().map(|s| s.map_or(0.0, |v| z[v])).collect(),
+            zmp_slack: layout
+                .slack_var
+                .iter()
+                .map(|s| s.map_or(0.0, |v| z[v]))
+                .collect(),
             iterations: sol.iterations,
             solve_time_s: start.elapsed().as_secs_f64(),
         }

@@ -1,0 +1,131 @@
+//! Multi-process closed-loop walking tests (issue 2/4), all in MuJoCo with each agent a separate
+//! process over Zenoh, lockstep.
+//!
+//! Proves: one robot crawling at 0.2 m/s for 20 s under its own MPC covers ≥ 3.4 m, drifts
+//! sideways ≤ 0.3 m, never falls (trunk > 0.25 m, |roll|, |pitch| < 0.3 rad) and keeps the ZMP
+//! inside the support polygon on ≥ 99 % of ticks; it turns in place at 0.3 rad/s for 10 s to
+//! within 20 % of 3 rad; it trots at 0.4 m/s for 10 s without falling; two robots side by side
+//! each walk under their own agent; a walking lockstep run is reproducible.
+//!
+//! The runs are serialized (one lock) so that they do not compete for the two cores.
+
+use pacc_tests::{log, out_dir, pacc_run, robots, workspace};
+use serde_json::Value;
+use std::sync::Mutex;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn run(scenario: &str, name: &str, extra: &[&str]) -> Value {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir(name);
+    let r = pacc_run(
+        &workspace().join("deploy/scenarios").join(scenario),
+        &out,
+        extra,
+    )
+    .expect("pacc run");
+    assert_eq!(
+        r.code,
+        Some(0),
+        "{scenario} failed: {}\nagent log:\n{}",
+        r.stderr,
+        log(&out, "agent-0")
+    );
+    let m = r.metrics.expect("metrics");
+    assert_eq!(m["completed"], true);
+    m
+}
+
+fn f(r: &Value, key: &str) -> f64 {
+    r[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {r}"))
+}
+
+fn assert_upright(r: &Value) {
+    assert_eq!(r["fell"], false, "{r}");
+    assert!(f(r, "min_base_height_m") > 0.25, "{r}");
+    assert!(f(r, "max_abs_roll_rad") < 0.3, "{r}");
+    assert!(f(r, "max_abs_pitch_rad") < 0.3, "{r}");
+    assert_eq!(r["missed_ticks"], 0, "{r}");
+    assert_eq!(r["mpc_failures"], 0, "{r}");
+    assert!(r["mpc_solves"].as_u64().unwrap() > 100, "{r}");
+}
+
+#[test]
+fn crawl_at_0_2_m_s_for_20_s() {
+    let m = run("walk.toml", "walk-crawl", &[]);
+    let r = &robots(&m).unwrap()[0];
+    assert_upright(r);
+    assert!(f(r, "distance_m") >= 3.4, "distance {}", f(r, "distance_m"));
+    assert!(
+        f(r, "lateral_drift_m").abs() <= 0.3,
+        "drift {}",
+        f(r, "lateral_drift_m")
+    );
+    assert!(
+        f(r, "zmp_inside_fraction") >= 0.99,
+        "ZMP inside on {}",
+        f(r, "zmp_inside_fraction")
+    );
+}
+
+#[test]
+fn turn_in_place_at_0_3_rad_s_for_10_s() {
+    let m = run("turn.toml", "walk-turn", &[]);
+    let r = &robots(&m).unwrap()[0];
+    assert_upright(r);
+    let yaw = f(r, "yaw_change_rad");
+    assert!(
+        (yaw - 3.0).abs() <= 0.6,
+        "yaw change {yaw} rad, expected 3 ± 20 %"
+    );
+    assert!(f(r, "distance_m") < 0.5, "wandered {}", f(r, "distance_m"));
+}
+
+#[test]
+fn trot_at_0_4_m_s_for_10_s() {
+    let m = run("trot.toml", "walk-trot", &[]);
+    let r = &robots(&m).unwrap()[0];
+    assert_upright(r);
+    assert!(
+        f(r, "distance_m") > 2.8,
+        "trot covered only {} m",
+        f(r, "distance_m")
+    );
+}
+
+#[test]
+fn two_robots_side_by_side_each_walk_under_their_own_agent() {
+    let m = run("walk-pair.toml", "walk-pair", &[]);
+    let rs = robots(&m).unwrap();
+    assert_eq!(rs.len(), 2);
+    for r in &rs {
+        assert_upright(r);
+        assert!(
+            f(r, "distance_m") > 1.6,
+            "robot {} covered {}",
+            r["id"],
+            f(r, "distance_m")
+        );
+        assert_eq!(r["ticks_answered"], 6000, "robot {}", r["id"]);
+    }
+    let processes = m["processes"].as_array().unwrap();
+    assert!(
+        processes.iter().any(|p| p["name"] == "agent-0")
+            && processes.iter().any(|p| p["name"] == "agent-1")
+    );
+}
+
+#[test]
+fn walking_lockstep_runs_are_reproducible() {
+    let a = run("walk.toml", "walk-repro-a", &["--duration-s", "4"]);
+    let b = run("walk.toml", "walk-repro-b", &["--duration-s", "4"]);
+    let qa = &robots(&a).unwrap()[0]["final_qpos"];
+    let qb = &robots(&b).unwrap()[0]["final_qpos"];
+    assert!(
+        f(&robots(&a).unwrap()[0], "distance_m") > 0.3,
+        "did not walk"
+    );
+    assert_eq!(qa, qb, "two lockstep walking runs diverged");
+}
