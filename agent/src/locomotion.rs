@@ -232,6 +232,14 @@ impl Locomotion {
         }
     }
 
+    /// Whether a usable plan (not older than the horizon) exists at `t`, or the gait has not
+    /// started yet (when the stance needs no plan). Without one the agent stands instead.
+    pub fn has_valid_plan(&self, t: f64) -> bool {
+        let horizon_s = self.settings.mpc.horizon as f64 * self.settings.mpc.dt_s;
+        let before_gait = self.t0.is_none_or(|t0| t < t0);
+        before_gait || self.plan.as_ref().is_some_and(|(tp, _)| t - tp < horizon_s)
+    }
+
     /// Joint torques for this tick, tracking `cmd`, with diagnostics.
     pub fn torques(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> ([f64; 12], WalkDiag) {
         let cmd = self.smooth_command(t, cmd);

@@ -222,6 +222,7 @@ fn main() -> Result<()> {
         mpc_solve_ms_p99: pct(0.99),
         mpc_failures: st.mpc_failures,
         mpc_solves: solve.len() as u64,
+        stand_fallback_ticks: st.stand_fallback_ticks,
         zmp_margin_min_m: (st.zmp_ticks > 0).then_some(st.zmp_margin_min_m),
         zmp_inside_fraction: (st.zmp_ticks > 0)
             .then(|| st.zmp_inside_ticks as f64 / st.zmp_ticks as f64),

@@ -57,11 +57,14 @@ pub struct AgentStats {
     pub zmp_ticks: u64,
     /// Of those, ticks with the ZMP inside the support polygon.
     pub zmp_inside_ticks: u64,
+    /// Ticks spent in the stand fallback (no usable MPC plan).
+    pub stand_fallback_ticks: u64,
 }
 
 enum Controller {
     Stand(StandController),
-    Walk(Box<Locomotion>),
+    /// Walking, with the stand controller as the safe fallback when no MPC plan is usable.
+    Walk(Box<Locomotion>, StandController),
 }
 
 /// One robot's brain.
@@ -90,16 +93,10 @@ impl Agent {
             .ok_or(AgentError::UnknownRobot(id))?;
         let c = &scenario.controller;
         let model = BodyModel::new(&scenario.robot, &scenario.arm, spec.arm_mount);
+        let stand = StandController::new(&scenario.robot, &scenario.arm, c.stand_kp_nm_per_rad, c.stand_kd_nm_s_per_rad);
         let controller = match c.kind {
-            ControllerKind::Stand => Controller::Stand(StandController::new(
-                &scenario.robot,
-                &scenario.arm,
-                c.stand_kp_nm_per_rad,
-                c.stand_kd_nm_s_per_rad,
-            )),
-            ControllerKind::Walk => {
-                Controller::Walk(Box::new(Locomotion::new(model.clone(), c.walk.clone())))
-            }
+            ControllerKind::Stand => Controller::Stand(stand),
+            ControllerKind::Walk => Controller::Walk(Box::new(Locomotion::new(model.clone(), c.walk.clone())), stand),
         };
         Ok(Self {
             id,
@@ -140,7 +137,7 @@ impl Agent {
     /// The MPC's rigid-body model and settings, for the solver thread (None when standing).
     pub fn mpc_setup(&self) -> Option<(crate::mpc::MpcModel, crate::mpc::MpcSettings)> {
         match &self.controller {
-            Controller::Walk(l) => Some((l.mpc_model(), l.settings().mpc.clone())),
+            Controller::Walk(l, _) => Some((l.mpc_model(), l.settings().mpc.clone())),
             Controller::Stand(_) => None,
         }
     }
@@ -171,7 +168,7 @@ impl Agent {
         if plan.status == MpcStatus::Failed {
             self.stats.mpc_failures += 1;
         }
-        if let Controller::Walk(l) = &mut self.controller {
+        if let Controller::Walk(l, _) = &mut self.controller {
             l.set_plan(t_s, plan);
         }
     }
@@ -189,7 +186,7 @@ impl Agent {
     /// `mpc_period_ticks` ticks).
     pub fn mpc_request(&mut self, frame: &SensorFrame) -> Option<MpcRequest> {
         let cmd = self.command_for(frame.tick);
-        let Controller::Walk(l) = &mut self.controller else {
+        let Controller::Walk(l, _) = &mut self.controller else {
             return None;
         };
         let period = l.settings().mpc_period_ticks;
@@ -213,7 +210,11 @@ impl Agent {
         let est: Estimate = estimate(frame, &self.kin, &self.model);
         let (tau, name) = match &mut self.controller {
             Controller::Stand(s) => (s.torques(frame), "stand"),
-            Controller::Walk(l) => {
+            Controller::Walk(l, stand) if !l.has_valid_plan(frame.sim_time_s) => {
+                self.stats.stand_fallback_ticks += 1;
+                (stand.torques(frame), "stand-fallback")
+            }
+            Controller::Walk(l, _) => {
                 let (tau, diag) = l.torques(&est, frame.sim_time_s, cmd);
                 self.last_zmp_margin = diag.zmp_margin_m;
                 self.last_zmp = Some([diag.zmp.x, diag.zmp.y]);

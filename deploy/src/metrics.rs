@@ -48,6 +48,8 @@ pub struct RobotMetrics {
     pub mpc_failures: Option<u64>,
     /// MPC solves.
     pub mpc_solves: Option<u64>,
+    /// Ticks the agent stood because no MPC plan was usable.
+    pub stand_fallback_ticks: Option<u64>,
     /// Smallest ZMP margin (eq. 15 from the applied GRFs) over ticks with ≥ 3 stance feet.
     pub zmp_margin_min_m: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
@@ -133,6 +135,7 @@ impl Metrics {
                     mpc_solve_ms_p99: a.and_then(|a| a.mpc_solve_ms_p99),
                     mpc_failures: a.map(|a| a.mpc_failures),
                     mpc_solves: a.map(|a| a.mpc_solves),
+                    stand_fallback_ticks: a.map(|a| a.stand_fallback_ticks),
                     zmp_margin_min_m: a.and_then(|a| a.zmp_margin_min_m),
                     zmp_inside_fraction: a.and_then(|a| a.zmp_inside_fraction),
                     final_qpos: r.final_qpos.clone(),

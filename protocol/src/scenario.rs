@@ -758,7 +758,7 @@ start = { x_m = -1.2 }
             "robots[1].start"
         );
         assert_eq!(
-            field_of(&BASE.replace("role = \"follower\"", "role = \"leader\"")),
+            field_of(&BASE.replace("role = \"leader\"", "role = \"follower\"")),
             "robots[].role"
         );
         assert_eq!(

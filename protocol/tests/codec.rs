@@ -115,6 +115,11 @@ fn telemetry() -> Telemetry {
         controller: "stand — ü".into(),
         cmd_vel: [0.2, 0.0, -0.1],
         base_height_m: 0.337,
+        zmp_margin_m: Some(0.031),
+        zmp_xy_m: Some([0.5, -0.01]),
+        stance: [true, false, true, true],
+        feet_xy_m: [[0.7, 0.13], [0.72, -0.13], [0.2, 0.13], [0.21, -0.14]],
+        com_xy_m: [0.45, 0.0],
     }
 }
 
@@ -124,6 +129,13 @@ fn agent_report() -> AgentReport {
         ticks_answered: 5000,
         bad_messages: 3,
         cmd_vel_timeouts: 1,
+        mpc_solve_ms_median: Some(2.5),
+        mpc_solve_ms_p99: Some(4.25),
+        mpc_failures: 0,
+        mpc_solves: 999,
+        stand_fallback_ticks: 0,
+        zmp_margin_min_m: Some(-0.004),
+        zmp_inside_fraction: Some(0.999),
     }
 }
 
@@ -150,6 +162,7 @@ fn robot_stats(id: u16, role: Role, fell: bool) -> RobotStats {
         max_abs_pitch_rad: 0.07,
         yaw_change_rad: -0.4,
         lateral_drift_m: 0.03,
+        mean_vx_m_s: 0.19,
         missed_ticks: 2,
         bad_messages: 1,
         damped_ticks: 10,
@@ -415,6 +428,13 @@ fn agent_report_round_trips() {
         ticks_answered: u64::MAX,
         bad_messages: 0,
         cmd_vel_timeouts: u64::MAX - 1,
+        mpc_solve_ms_median: None,
+        mpc_solve_ms_p99: Some(f64::MAX),
+        mpc_failures: u64::MAX,
+        mpc_solves: 0,
+        stand_fallback_ticks: 1,
+        zmp_margin_min_m: None,
+        zmp_inside_fraction: Some(0.0),
     });
 }
 
@@ -459,14 +479,14 @@ fn non_finite_values_survive_the_wire_bit_for_bit() {
 #[test]
 fn envelope_is_a_little_endian_u16_version() {
     assert_eq!(
-        PROTOCOL_VERSION, 1,
+        PROTOCOL_VERSION, 2,
         "a version bump must update protocol/README.md"
     );
     assert_eq!(
         MAX_MESSAGE_BYTES, 65536,
         "a new limit must update protocol/README.md"
     );
-    assert_eq!(&encode(&agent_report())[..2], &[0x01, 0x00]);
+    assert_eq!(&encode(&agent_report())[..2], &[0x02, 0x00]);
 }
 
 #[test]
@@ -477,8 +497,8 @@ fn joint_command_layout() {
         mode: CommandMode::Damp,
         tau_nm: vec![],
     };
-    // version 1 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
-    assert_eq!(encode(&damp), [0x01, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
+    // version 2 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
+    assert_eq!(encode(&damp), [0x02, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
 
     let torque = JointCommand {
         robot: RobotId(200),
@@ -486,7 +506,7 @@ fn joint_command_layout() {
         mode: CommandMode::Torque,
         tau_nm: vec![1.0; 12],
     };
-    let mut expected = vec![0x01, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
+    let mut expected = vec![0x02, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
     for _ in 0..12 {
         expected.extend_from_slice(&1.0f64.to_le_bytes()); // 00 00 00 00 00 00 f0 3f
     }
@@ -502,7 +522,7 @@ fn velocity_window_layout() {
         vy_m_s: -2.0,
         yaw_rate_rad_s: 0.0,
     };
-    let mut expected = vec![0x01, 0x00, 0x7f, 0x80, 0x01];
+    let mut expected = vec![0x02, 0x00, 0x7f, 0x80, 0x01];
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xe0, 0x3f]);
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0x00, 0xc0]);
     expected.extend_from_slice(&[0; 8]);
@@ -515,13 +535,13 @@ fn sim_to_agent_layout() {
     let s = SimToAgent::Shutdown {
         reason: "ok".into(),
     };
-    assert_eq!(encode(&s), [0x01, 0x00, 0x01, 0x02, b'o', b'k']);
+    assert_eq!(encode(&s), [0x02, 0x00, 0x01, 0x02, b'o', b'k']);
 
     // Sensors: variant 0, then the frame's fields in order; fixed-size arrays carry no length,
     // bools are one byte each.
     let f = full_frame();
     let bytes = encode(&SimToAgent::Sensors(f.clone()));
-    let mut expected = vec![0x01, 0x00, 0x00];
+    let mut expected = vec![0x02, 0x00, 0x00];
     expected.extend_from_slice(&[0xac, 0x02]); // robot 300
     expected.extend_from_slice(&[0x87, 0xad, 0x4b]); // tick 1_234_567
     let mut push = |v: &[f64]| {
@@ -557,7 +577,7 @@ fn clock_and_report_layout() {
         state: RunState::Running,
         total_ticks: 2,
     };
-    let mut expected = vec![0x01, 0x00, 0x01];
+    let mut expected = vec![0x02, 0x00, 0x01];
     expected.extend_from_slice(&[0; 16]);
     expected.extend_from_slice(&[0x01, 0x01, 0x02]);
     assert_eq!(encode(&c), expected);
@@ -575,7 +595,7 @@ fn clock_and_report_layout() {
         bad_messages_unattributed: 0,
         robots: vec![],
     };
-    let mut expected = vec![0x01, 0x00, 0x01, b's', 0x01, 0x00];
+    let mut expected = vec![0x02, 0x00, 0x01, b's', 0x01, 0x00];
     expected.extend_from_slice(&[0; 16]);
     expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00]);
     assert_eq!(encode(&r), expected);
@@ -621,7 +641,7 @@ fn every_strict_prefix_is_refused() {
 
 #[test]
 fn wrong_version_is_refused() {
-    let wrong = [0u16, 2, 0x0100, 0xffff];
+    let wrong = [0u16, 1, 3, 0x0200, 0xffff];
     for kind in kinds() {
         for valid in &kind.valid {
             for v in wrong {
@@ -635,17 +655,17 @@ fn wrong_version_is_refused() {
                     kind.name
                 );
             }
-            // Big-endian 1 is version 256, not 1.
+            // Big-endian 2 is version 512, not 2.
             let mut bytes = valid.clone();
             bytes[..2].copy_from_slice(&PROTOCOL_VERSION.to_be_bytes());
             assert_eq!(
                 decode_no_panic(&kind, &bytes, "a big-endian header"),
-                Err(DecodeError::WrongVersion { got: 256 })
+                Err(DecodeError::WrongVersion { got: 512 })
             );
             // A wrong version alone, with no body, is still a wrong version.
             assert_eq!(
-                decode_no_panic(&kind, &[2, 0], "a bare header"),
-                Err(DecodeError::WrongVersion { got: 2 })
+                decode_no_panic(&kind, &[3, 0], "a bare header"),
+                Err(DecodeError::WrongVersion { got: 3 })
             );
         }
     }
@@ -801,11 +821,11 @@ fn a_message_decoded_as_another_type_is_refused() {
 #[test]
 fn huge_declared_lengths_do_not_allocate_or_panic() {
     // A Vec<f64> or String that claims u64::MAX / usize::MAX elements is refused quickly.
-    let mut cmd = vec![0x01, 0x00, 0x00, 0x00, 0x00];
+    let mut cmd = vec![0x02, 0x00, 0x00, 0x00, 0x00];
     cmd.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01]);
     cmd.extend_from_slice(&[0; 16]);
     assert!(decode::<JointCommand>(&cmd).is_err());
-    let mut s = vec![0x01, 0x00, 0x01];
+    let mut s = vec![0x02, 0x00, 0x01];
     s.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
     s.extend_from_slice(b"abc");
     assert_eq!(decode::<SimToAgent>(&s), Err(DecodeError::Truncated));

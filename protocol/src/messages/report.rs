@@ -51,6 +51,8 @@ pub struct AgentReport {
     pub mpc_failures: u64,
     /// MPC solves that ran.
     pub mpc_solves: u64,
+    /// Ticks spent in the stand fallback (no usable MPC plan).
+    pub stand_fallback_ticks: u64,
     /// Smallest ZMP margin over ticks with ≥ 3 stance feet.
     pub zmp_margin_min_m: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
