@@ -10,6 +10,8 @@
 //! - [`model`]: the single-rigid-body numbers (mass, CoM offset, inertia, home feet).
 //! - [`estimator`]: the state estimate from the robot's own sensors.
 //! - [`gait`]: periodic gait scheduler, contact flags δ over the horizon.
+//! - [`arm`]: PACC arm kinematics, tip-force estimate eq. (6)–(8), guidance angles.
+//! - [`guidance`]: the follower guidance of Fig. 3 with its low-pass filter.
 //! - [`footholds`]: nominal footholds, eq. (1), (3), (4).
 //! - [`swing`]: cubic swing splines.
 //! - [`mpc`]: the SRBD MPC, eq. (9)–(21), as a sparse clarabel QP.
@@ -20,11 +22,13 @@
 //! - [`node`]: the agent's per-tick step: sensors in, joint command and telemetry out.
 #![warn(missing_docs)]
 
+pub mod arm;
 pub mod cmd_vel;
 pub mod estimator;
 pub mod footholds;
 pub mod gait;
 pub mod geometry;
+pub mod guidance;
 pub mod kinematics;
 pub mod locomotion;
 pub mod lowlevel;

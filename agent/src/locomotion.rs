@@ -1,13 +1,14 @@
 //! The walking controller of one robot: gait, footholds, MPC input, and the low-level torques
 //! of every control tick from the latest MPC plan. Time is passed in; nothing here blocks.
 
+use crate::arm::ArmWrench;
 use crate::estimator::Estimate;
 use crate::footholds::{self, FootholdInput};
 use crate::gait::{Gait, LegPhase};
 use crate::geometry::{rot_z, GRAVITY_M_S2};
 use crate::lowlevel::{clip, stance_torques, swing_torques};
 use crate::model::BodyModel;
-use crate::mpc::{BaseState, MpcInput, MpcModel, MpcPlan, MpcStatus};
+use crate::mpc::{BaseState, Disturbance, MpcInput, MpcModel, MpcPlan, MpcStatus};
 use crate::swing::swing_point;
 use nalgebra::{Vector2, Vector3};
 pub use pacc_protocol::controller::{GaitKind, WalkSettings};
@@ -36,11 +37,13 @@ pub struct Locomotion {
     cmd: ([f64; 3], Option<f64>),
     /// Reference pose (x, y, yaw) integrated from the command, and its time.
     ref_pose: Option<(Vector3<f64>, f64)>,
+    /// PACC MPC (arm disturbance model, arm ZMP terms, Δp_a) or plain.
+    pacc: bool,
 }
 
 impl Locomotion {
     /// A walking controller for `model`.
-    pub fn new(model: BodyModel, settings: WalkSettings) -> Self {
+    pub fn new(model: BodyModel, settings: WalkSettings, pacc: bool) -> Self {
         let gait = match settings.gait {
             GaitKind::Crawl => Gait::crawl(),
             GaitKind::Trot => Gait::trot(),
@@ -54,6 +57,38 @@ impl Locomotion {
             plan: None,
             cmd: ([0.0; 3], None),
             ref_pose: None,
+            pacc,
+        }
+    }
+
+    /// Eq. (2): Δp_a, the support-polygon correction for the force at the hook, in the
+    /// horizontal frame (zero in the plain MPC or without an estimate).
+    pub fn delta_pa(&self, est: &Estimate, arm: Option<&ArmWrench>) -> Vector2<f64> {
+        let Some(w) = arm.filter(|_| self.pacc) else {
+            return Vector2::zeros();
+        };
+        let rt = rot_z(est.rpy.z).transpose();
+        let f = rt * w.f_world;
+        let p = rt * (w.tip_world - est.com);
+        let den = self.model.mass_kg * GRAVITY_M_S2 - f.z;
+        if den < 1.0 {
+            return Vector2::zeros();
+        }
+        Vector2::new((f.x * p.z - f.z * p.x) / den, (f.y * p.z - f.z * p.y) / den)
+    }
+
+    fn disturbance(&self, est: &Estimate, arm: Option<&ArmWrench>, ground: f64) -> Disturbance {
+        match arm.filter(|_| self.pacc) {
+            None => Disturbance::default(),
+            Some(w) => Disturbance {
+                f0: w.f_world,
+                tau0: w.tau_world,
+                k_bar_xy: w.k_bar_xy,
+                r0: est.com,
+                psi0: est.rpy.z,
+                dist_sq: (w.tip_world - est.com).norm_squared(),
+                p_ee: Vector3::new(w.tip_world.x, w.tip_world.y, w.tip_world.z - ground),
+            },
         }
     }
 
@@ -131,21 +166,34 @@ impl Locomotion {
         }
     }
 
-    fn foothold_input(&self, leg: usize, cmd: [f64; 3], lift_off_z: f64) -> FootholdInput {
+    fn foothold_input(
+        &self,
+        leg: usize,
+        cmd: [f64; 3],
+        lift_off_z: f64,
+        delta_pa: Vector2<f64>,
+    ) -> FootholdInput {
         FootholdInput {
             home_h: self.model.home_feet_b[leg].xy(),
             vel_h: Vector2::new(cmd[0], cmd[1]),
             yaw_rate: cmd[2],
             duty_factor: self.gait.duty_factor,
             step_frequency_hz: self.gait.step_frequency_hz,
-            delta_pa: Vector2::zeros(),
+            delta_pa,
             lift_off_z,
             vel_z: 0.0,
         }
     }
 
     /// The MPC problem for the state `est` at time `t` tracking `cmd` (vx, vy, ψ̇).
-    pub fn mpc_input(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> MpcInput {
+    pub fn mpc_input(
+        &mut self,
+        est: &Estimate,
+        t: f64,
+        cmd: [f64; 3],
+        arm: Option<&ArmWrench>,
+    ) -> MpcInput {
+        let dpa = self.delta_pa(est, arm);
         let cmd = self.smooth_command(t, cmd);
         let (pose, _) = self.reference_pose(est, t, cmd);
         let tg = self.gait_time(t);
@@ -195,7 +243,7 @@ impl Locomotion {
                 LegPhase::Swing { remaining_s, .. } => (remaining_s, self.lift_off[leg].z),
             };
             let target = footholds::world(
-                &self.foothold_input(leg, cmd, lo_z),
+                &self.foothold_input(leg, cmd, lo_z, dpa),
                 est.com,
                 est.rpy.z,
                 td_in,
@@ -221,6 +269,7 @@ impl Locomotion {
             lin_r,
             lin_yaw,
             zmp_height_m: (est.com.z - ground).max(0.1),
+            disturbance: self.disturbance(est, arm, ground),
         }
     }
 
@@ -241,7 +290,14 @@ impl Locomotion {
     }
 
     /// Joint torques for this tick, tracking `cmd`, with diagnostics.
-    pub fn torques(&mut self, est: &Estimate, t: f64, cmd: [f64; 3]) -> ([f64; 12], WalkDiag) {
+    pub fn torques(
+        &mut self,
+        est: &Estimate,
+        t: f64,
+        cmd: [f64; 3],
+        arm: Option<&ArmWrench>,
+    ) -> ([f64; 12], WalkDiag) {
+        let dpa = self.delta_pa(est, arm);
         let cmd = self.smooth_command(t, cmd);
         let tg = self.gait_time(t);
         let phases: [LegPhase; 4] = std::array::from_fn(|l| self.gait.leg_phase(l, tg));
@@ -275,7 +331,7 @@ impl Locomotion {
                     remaining_s,
                 } => {
                     let heuristic = footholds::world(
-                        &self.foothold_input(leg, cmd, self.lift_off[leg].z),
+                        &self.foothold_input(leg, cmd, self.lift_off[leg].z, dpa),
                         est.com,
                         est.rpy.z,
                         remaining_s,
@@ -307,9 +363,25 @@ impl Locomotion {
             self.model.torque_limit_nm,
             self.settings.low_level.torque_fraction,
         );
-        let h = (est.com.z - self.ground_z(est, &stance)).max(0.1);
+        let ground = self.ground_z(est, &stance);
+        let h = (est.com.z - ground).max(0.1);
         let m = self.model.mass_kg;
-        let zmp = est.com.xy() - h / (m * GRAVITY_M_S2) * f_sum.xy();
+        // Eq. (15) with the arm terms: the true disturbance acts whether or not the MPC models it.
+        let zmp = match arm {
+            Some(w) => {
+                let (d, pz) = (w.f_world, w.tip_world.z - ground);
+                let den = m * GRAVITY_M_S2 - d.z;
+                Vector2::new(
+                    (m * GRAVITY_M_S2 * est.com.x - h * f_sum.x + (pz - h) * d.x
+                        - w.tip_world.x * d.z)
+                        / den,
+                    (m * GRAVITY_M_S2 * est.com.y - h * f_sum.y + (pz - h) * d.y
+                        - w.tip_world.y * d.z)
+                        / den,
+                )
+            }
+            None => est.com.xy() - h / (m * GRAVITY_M_S2) * f_sum.xy(),
+        };
         let diag = WalkDiag {
             zmp,
             zmp_margin_m: polygon_margin(&zmp, &est.feet_w, &stance),

@@ -195,19 +195,21 @@ fn main() -> Result<()> {
                         agent.install_plan(t, plan);
                     }
                 }
-                if let Some(req) = agent.mpc_request(&frame) {
+                let out = agent.step(&frame);
+                if let Some(req) = out.mpc_request {
                     req_tx.send(req).context("the MPC thread stopped")?;
                 }
-                let (cmd, telemetry) = agent.step(&frame);
-                command_pub.put(encode(&cmd)).wait().map_err(z)?;
+                command_pub.put(encode(&out.command)).wait().map_err(z)?;
                 answered += 1;
-                if let Some(t) = telemetry {
+                if let Some(t) = out.telemetry {
                     let _ = telemetry_pub.put(encode(&t)).wait();
                 }
             }
         }
     };
     let st = agent.stats();
+    let mut margins = st.zmp_margins_m.clone();
+    margins.sort_by(f64::total_cmp);
     let mut solve = st.solve_ms.clone();
     solve.sort_by(f64::total_cmp);
     let pct = |p: f64| {
@@ -223,9 +225,11 @@ fn main() -> Result<()> {
         mpc_failures: st.mpc_failures,
         mpc_solves: solve.len() as u64,
         stand_fallback_ticks: st.stand_fallback_ticks,
-        zmp_margin_min_m: (st.zmp_ticks > 0).then_some(st.zmp_margin_min_m),
-        zmp_inside_fraction: (st.zmp_ticks > 0)
-            .then(|| st.zmp_inside_ticks as f64 / st.zmp_ticks as f64),
+        zmp_margin_min_m: margins.first().copied(),
+        zmp_margin_p5_m: (!margins.is_empty())
+            .then(|| margins[((margins.len() - 1) as f64 * 0.05).round() as usize]),
+        zmp_inside_fraction: (!margins.is_empty())
+            .then(|| margins.iter().filter(|m| **m >= 0.0).count() as f64 / margins.len() as f64),
     };
     session
         .put(keys.robot(id, RobotChannel::Report), encode(&report))

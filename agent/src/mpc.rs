@@ -70,6 +70,29 @@ pub struct MpcModel {
     pub mu: f64,
 }
 
+/// The arm disturbance model of the PACC MPC, eq. (11)–(14), (15): all zero for the plain MPC.
+///
+/// d_lin,x(k) = f⁰_x − k̄_sx (r_x,k − r⁰_x) (and y), d_lin,z = f⁰_z, d_ang = τ⁰ except
+/// d_ang,z(k) = τ⁰_z − ‖Δ_er‖² k̄_sy (ψ_k − ψ⁰): eq. (12) with the end-effector held where it is
+/// (ṗ̂_ee = 0, so eq. (13) integrates to this), which lets d be eliminated from the states.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Disturbance {
+    /// f⁰_ext, world frame.
+    pub f0: Vector3<f64>,
+    /// τ⁰_ext about the CoM, world frame.
+    pub tau0: Vector3<f64>,
+    /// k̄_sx, k̄_sy of eq. (14).
+    pub k_bar_xy: [f64; 2],
+    /// r⁰: the CoM at the solve.
+    pub r0: Vector3<f64>,
+    /// ψ⁰: the heading at the solve.
+    pub psi0: f64,
+    /// ‖Δ_er‖², eq. (11).
+    pub dist_sq: f64,
+    /// The hook p̂_ee in the world (x, y absolute; z above the ground), for eq. (15).
+    pub p_ee: Vector3<f64>,
+}
+
 /// One solve's data: the measured state, the contact plan and the references.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcInput {
@@ -92,6 +115,8 @@ pub struct MpcInput {
     pub lin_yaw: Vec<f64>,
     /// CoM height above the support for the ZMP (r_z of eq. 15).
     pub zmp_height_m: f64,
+    /// The arm's disturbance model (zero in the plain MPC).
+    pub disturbance: Disturbance,
 }
 
 /// Solver outcome (not an error: the agent chooses the fallback).

@@ -1,25 +1,30 @@
-//! The agent's per-tick step, as plain data in and out: sensor frame → joint command (+
-//! telemetry), and for walking the MPC requests and plans the binary carries to and from its
-//! solver thread.
+//! The agent's per-tick step, as plain data in and out: sensor frame → joint command, telemetry,
+//! and (every few ticks) the MPC request the binary carries to its solver thread.
 //!
 //! MPC timing is on the sim-time tick, so lockstep runs are deterministic: every
 //! `mpc_period_ticks` ticks the agent asks for a solve from the state of tick k, and the plan of
 //! tick k is installed before the step of tick k + `mpc_period_ticks` (in lockstep the binary
 //! waits for it there; in real time it installs whatever has arrived). The low-level step of
 //! the ticks in between never waits.
+//!
+//! What the robot is told to do: a leader follows the operator's velocity windows on its own
+//! key; a follower follows its own arm (Sec. III-A), reading no other key.
 
+use crate::arm::{ArmModel, ArmWrench};
 use crate::cmd_vel::WindowStore;
 use crate::estimator::{estimate, Estimate};
+use crate::guidance::Guidance;
 use crate::kinematics::LegKinematics;
 use crate::locomotion::Locomotion;
 use crate::model::BodyModel;
 use crate::mpc::{MpcInput, MpcPlan, MpcStatus};
 use crate::stand::StandController;
+use nalgebra::Vector3;
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::Telemetry;
 use pacc_protocol::messages::sim_to_agent::SensorFrame;
-use pacc_protocol::scenario::{ControllerKind, Role, Scenario, StepMode};
+use pacc_protocol::scenario::{ControllerKind, MpcKind, Payload, Role, Scenario, StepMode};
 use pacc_protocol::RobotId;
 use thiserror::Error;
 
@@ -51,12 +56,8 @@ pub struct AgentStats {
     pub solve_ms: Vec<f64>,
     /// MPC solves that failed (fallback used).
     pub mpc_failures: u64,
-    /// Smallest ZMP margin over ticks with ≥ 3 stance feet.
-    pub zmp_margin_min_m: f64,
-    /// Ticks with ≥ 3 stance feet.
-    pub zmp_ticks: u64,
-    /// Of those, ticks with the ZMP inside the support polygon.
-    pub zmp_inside_ticks: u64,
+    /// ZMP margins of the ticks with ≥ 3 stance feet.
+    pub zmp_margins_m: Vec<f64>,
     /// Ticks spent in the stand fallback (no usable MPC plan).
     pub stand_fallback_ticks: u64,
 }
@@ -67,6 +68,16 @@ enum Controller {
     Walk(Box<Locomotion>, StandController),
 }
 
+/// One tick's output.
+pub struct StepOutput {
+    /// The joint command answering the frame.
+    pub command: JointCommand,
+    /// Telemetry, every few ticks.
+    pub telemetry: Option<Telemetry>,
+    /// An MPC problem to solve, every `mpc_period_ticks` ticks.
+    pub mpc_request: Option<MpcRequest>,
+}
+
 /// One robot's brain.
 pub struct Agent {
     id: RobotId,
@@ -75,13 +86,12 @@ pub struct Agent {
     controller: Controller,
     kin: LegKinematics,
     model: BodyModel,
+    arm: ArmModel,
+    guidance: Option<Guidance>,
     windows: WindowStore,
     telemetry_every: u64,
-    cmd_vel: [f64; 3],
     pending_due: Option<u64>,
-    last_zmp_margin: Option<f64>,
-    last_zmp: Option<[f64; 2]>,
-    last_stance: [bool; 4],
+    last_status: &'static str,
     stats: AgentStats,
 }
 
@@ -93,11 +103,24 @@ impl Agent {
             .ok_or(AgentError::UnknownRobot(id))?;
         let c = &scenario.controller;
         let model = BodyModel::new(&scenario.robot, &scenario.arm, spec.arm_mount);
-        let stand = StandController::new(&scenario.robot, &scenario.arm, c.stand_kp_nm_per_rad, c.stand_kd_nm_s_per_rad);
+        let stand = StandController::new(
+            &scenario.robot,
+            &scenario.arm,
+            c.stand_kp_nm_per_rad,
+            c.stand_kd_nm_s_per_rad,
+        );
         let controller = match c.kind {
             ControllerKind::Stand => Controller::Stand(stand),
-            ControllerKind::Walk => Controller::Walk(Box::new(Locomotion::new(model.clone(), c.walk.clone())), stand),
+            ControllerKind::Walk => Controller::Walk(
+                Box::new(Locomotion::new(
+                    model.clone(),
+                    c.walk.clone(),
+                    c.mpc == MpcKind::Pacc,
+                )),
+                stand,
+            ),
         };
+        let rope = matches!(scenario.payload, Payload::Rope { .. });
         Ok(Self {
             id,
             role: spec.role,
@@ -105,17 +128,14 @@ impl Agent {
             controller,
             kin: LegKinematics::new(&scenario.robot),
             model,
+            arm: ArmModel::new(&scenario.arm, spec.arm_mount),
+            guidance: (spec.role == Role::Follower)
+                .then(|| Guidance::new(c.guidance.clone(), rope)),
             windows: WindowStore::default(),
             telemetry_every: c.telemetry_every_ticks,
-            cmd_vel: [0.0; 3],
             pending_due: None,
-            last_zmp_margin: None,
-            last_zmp: None,
-            last_stance: [true; 4],
-            stats: AgentStats {
-                zmp_margin_min_m: f64::INFINITY,
-                ..Default::default()
-            },
+            last_status: "",
+            stats: AgentStats::default(),
         })
     }
 
@@ -165,6 +185,11 @@ impl Agent {
     pub fn install_plan(&mut self, t_s: f64, plan: MpcPlan) {
         self.pending_due = None;
         self.stats.solve_ms.push(plan.solve_time_s * 1e3);
+        self.last_status = match plan.status {
+            MpcStatus::Solved => "solved",
+            MpcStatus::AlmostSolved => "almost",
+            MpcStatus::Failed => "failed",
+        };
         if plan.status == MpcStatus::Failed {
             self.stats.mpc_failures += 1;
         }
@@ -173,60 +198,62 @@ impl Agent {
         }
     }
 
-    fn command_for(&mut self, tick: u64) -> [f64; 3] {
-        if self.role == Role::Leader {
-            // No covering window (lockstep timeout, or real time with no leader): stop.
-            self.cmd_vel = self.windows.lookup(tick).unwrap_or([0.0; 3]);
-            self.windows.prune(tick);
-        }
-        self.cmd_vel
+    /// The arm's tip-force estimate for this frame (eq. 6–8).
+    pub fn arm_wrench(&self, frame: &SensorFrame, est: &Estimate) -> Option<ArmWrench> {
+        self.arm.wrench(
+            frame.arm_q_rad,
+            frame.arm_dq_rad_s,
+            &est.rot,
+            &est.base_pos,
+            &self.model.com_offset_b,
+        )
     }
 
-    /// The MPC problem to solve at this tick, if one is due (walking only, every
-    /// `mpc_period_ticks` ticks).
-    pub fn mpc_request(&mut self, frame: &SensorFrame) -> Option<MpcRequest> {
-        let cmd = self.command_for(frame.tick);
-        let Controller::Walk(l, _) = &mut self.controller else {
-            return None;
-        };
-        let period = l.settings().mpc_period_ticks;
-        if !frame.tick.is_multiple_of(period) {
-            return None;
-        }
-        let est = estimate(frame, &self.kin, &self.model);
-        let input = l.mpc_input(&est, frame.sim_time_s, cmd);
-        self.pending_due = Some(frame.tick + period);
-        Some(MpcRequest {
-            tick: frame.tick,
-            t_s: frame.sim_time_s,
-            due_tick: frame.tick + period,
-            input,
-        })
-    }
-
-    /// One control tick: the command answering `frame` and, every few ticks, telemetry.
-    pub fn step(&mut self, frame: &SensorFrame) -> (JointCommand, Option<Telemetry>) {
-        let cmd = self.command_for(frame.tick);
+    /// One control tick.
+    pub fn step(&mut self, frame: &SensorFrame) -> StepOutput {
         let est: Estimate = estimate(frame, &self.kin, &self.model);
+        let wrench = self.arm_wrench(frame, &est);
+        let (theta, psi) = self.arm.guidance_angles(frame.arm_q_rad, &est.rot);
+        let cmd = match (&mut self.guidance, self.role) {
+            (Some(g), Role::Follower) => g.command(frame.sim_time_s, theta, psi),
+            _ => {
+                // No covering window (lockstep timeout, or real time with no leader): stop.
+                let c = self.windows.lookup(frame.tick).unwrap_or([0.0; 3]);
+                self.windows.prune(frame.tick);
+                c
+            }
+        };
+        let mut mpc_request = None;
+        let mut zmp = (None, None, [true; 4]);
         let (tau, name) = match &mut self.controller {
             Controller::Stand(s) => (s.torques(frame), "stand"),
-            Controller::Walk(l, stand) if !l.has_valid_plan(frame.sim_time_s) => {
-                self.stats.stand_fallback_ticks += 1;
-                (stand.torques(frame), "stand-fallback")
-            }
-            Controller::Walk(l, _) => {
-                let (tau, diag) = l.torques(&est, frame.sim_time_s, cmd);
-                self.last_zmp_margin = diag.zmp_margin_m;
-                self.last_zmp = Some([diag.zmp.x, diag.zmp.y]);
-                self.last_stance = diag.stance;
-                if let Some(m) = diag.zmp_margin_m {
-                    self.stats.zmp_ticks += 1;
-                    if m >= 0.0 {
-                        self.stats.zmp_inside_ticks += 1;
-                    }
-                    self.stats.zmp_margin_min_m = self.stats.zmp_margin_min_m.min(m);
+            Controller::Walk(l, stand) => {
+                let period = l.settings().mpc_period_ticks;
+                if frame.tick.is_multiple_of(period) {
+                    let input = l.mpc_input(&est, frame.sim_time_s, cmd, wrench.as_ref());
+                    self.pending_due = Some(frame.tick + period);
+                    mpc_request = Some(MpcRequest {
+                        tick: frame.tick,
+                        t_s: frame.sim_time_s,
+                        due_tick: frame.tick + period,
+                        input,
+                    });
                 }
-                (tau, "walk")
+                if !l.has_valid_plan(frame.sim_time_s) {
+                    self.stats.stand_fallback_ticks += 1;
+                    (stand.torques(frame), "stand-fallback")
+                } else {
+                    let (tau, diag) = l.torques(&est, frame.sim_time_s, cmd, wrench.as_ref());
+                    if let Some(m) = diag.zmp_margin_m {
+                        self.stats.zmp_margins_m.push(m);
+                    }
+                    zmp = (
+                        diag.zmp_margin_m,
+                        Some([diag.zmp.x, diag.zmp.y]),
+                        diag.stance,
+                    );
+                    (tau, "walk")
+                }
             }
         };
         let command = JointCommand {
@@ -235,22 +262,34 @@ impl Agent {
             mode: CommandMode::Torque,
             tau_nm: tau.to_vec(),
         };
-        let telemetry = frame
-            .tick
-            .is_multiple_of(self.telemetry_every)
-            .then(|| Telemetry {
+        let telemetry = frame.tick.is_multiple_of(self.telemetry_every).then(|| {
+            let f = wrench.map_or(Vector3::zeros(), |w| w.f_world);
+            let m = wrench.map_or(Vector3::zeros(), |w| w.tau_world);
+            let (s, c) = est.rpy.z.sin_cos();
+            Telemetry {
                 robot: self.id,
                 tick: frame.tick,
                 sim_time_s: frame.sim_time_s,
                 controller: name.into(),
                 cmd_vel: cmd,
                 base_height_m: est.base_pos.z,
-                zmp_margin_m: self.last_zmp_margin,
-                zmp_xy_m: self.last_zmp,
-                stance: self.last_stance,
-                feet_xy_m: est.feet_w.map(|f| [f.x, f.y]),
+                zmp_margin_m: zmp.0,
+                zmp_xy_m: zmp.1,
+                arm_force_world_n: f.into(),
+                arm_moment_world_nm: m.into(),
+                arm_force_longitudinal_n: c * f.x + s * f.y,
+                arm_moment_sagittal_nm: -s * m.x + c * m.y,
+                guidance_theta_psi_rad: [theta, psi],
+                mpc_status: self.last_status.to_string(),
+                stance: zmp.2,
+                feet_xy_m: est.feet_w.map(|p| [p.x, p.y]),
                 com_xy_m: [est.com.x, est.com.y],
-            });
-        (command, telemetry)
+            }
+        });
+        StepOutput {
+            command,
+            telemetry,
+            mpc_request,
+        }
     }
 }

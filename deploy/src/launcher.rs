@@ -15,7 +15,9 @@ use crate::recorder::Recorder;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::clock::{Clock, RunState};
-use pacc_protocol::messages::report::{AgentReport, GroundTruth, SimReport, Telemetry};
+use pacc_protocol::messages::report::{
+    AgentReport, GroundTruth, PayloadTruth, SimReport, Telemetry,
+};
 use pacc_protocol::scenario::Scenario;
 use pacc_protocol::{decode, WorldName};
 use std::fs::File;
@@ -85,6 +87,7 @@ impl Proc {
 
 enum Record {
     Telemetry(Telemetry),
+    Payload(PayloadTruth),
     Truth(GroundTruth),
     Sim(SimReport),
     Agent(AgentReport),
@@ -245,6 +248,16 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         })
         .wait()
         .map_err(z)?;
+    let t6 = tx.clone();
+    let _payload = session
+        .declare_subscriber(keys.payload_truth())
+        .callback(move |s| {
+            if let Ok(p) = decode::<PayloadTruth>(&s.payload().to_bytes()) {
+                let _ = t6.send(Record::Payload(p));
+            }
+        })
+        .wait()
+        .map_err(z)?;
     drop(tx);
     let mut recorder = Recorder::new(&args.out);
 
@@ -325,6 +338,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
                       agents: &mut Vec<AgentReport>| match rec {
         Record::Telemetry(t) => recorder.telemetry(&t),
         Record::Truth(g) => recorder.ground_truth(&g),
+        Record::Payload(p) => recorder.payload(&p),
         Record::Sim(r) => *sim_report = Some(r),
         Record::Agent(a) => {
             agents.retain(|x| x.robot != a.robot);
@@ -451,10 +465,13 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
                 physics_steps: 0,
                 bad_messages_unattributed: 0,
                 robots: Vec::new(),
+                payload: None,
+                circuit_completed: None,
             }
         }
     };
-    let metrics = Metrics::assemble(world.as_str(), &sim, &agent_reports, outcomes, problem);
+    let mut metrics = Metrics::assemble(world.as_str(), &sim, &agent_reports, outcomes, problem);
+    metrics.add_force_analysis(&recorder.force_series, scenario.leader.start_delay_s + 2.0);
     let path = args.out.join("metrics.json");
     std::fs::write(&path, serde_json::to_string_pretty(&metrics)?)
         .with_context(|| format!("writing {}", path.display()))?;

@@ -8,10 +8,12 @@
 //! - [`process`]: logging to stderr and a shutdown flag raised by Ctrl-C / SIGTERM.
 //! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
 //!   separate OS processes, records their reports and writes `metrics.json`.
+//! - [`analysis`]: force mean and dominant period (the pendulum check).
 //! - [`recorder`]: per-robot CSV time series (telemetry, ground truth).
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 
+pub mod analysis;
 pub mod inject;
 pub mod launcher;
 pub mod metrics;

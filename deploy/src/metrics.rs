@@ -1,9 +1,10 @@
 //! The `metrics.json` document of a run, assembled by the launcher's recorder from the
 //! sim-server's report (ground truth) and each agent's report.
 
-use pacc_protocol::messages::report::{AgentReport, SimReport};
+use pacc_protocol::messages::report::{AgentReport, PayloadStats, SimReport};
 use pacc_protocol::scenario::{Role, StepMode};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// One robot's line of `metrics.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -52,6 +53,12 @@ pub struct RobotMetrics {
     pub stand_fallback_ticks: Option<u64>,
     /// Smallest ZMP margin (eq. 15 from the applied GRFs) over ticks with ≥ 3 stance feet.
     pub zmp_margin_min_m: Option<f64>,
+    /// 5th percentile of that margin.
+    pub zmp_margin_p5_m: Option<f64>,
+    /// Mean estimated longitudinal arm force (after the start-up).
+    pub fx_mean_n: Option<f64>,
+    /// Dominant period of the estimated longitudinal arm force, 0.4–4 s.
+    pub fx_period_s: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
     pub zmp_inside_fraction: Option<f64>,
     /// Final generalized position: base xyz, quaternion wxyz, 12 leg joints, 3 arm joints.
@@ -96,6 +103,10 @@ pub struct Metrics {
     pub bad_messages_unattributed: u64,
     /// Per robot.
     pub robots: Vec<RobotMetrics>,
+    /// The payload (None without one).
+    pub payload: Option<PayloadStats>,
+    /// On the circuit: whether it was completed.
+    pub circuit_completed: Option<bool>,
     /// The child processes.
     pub processes: Vec<ProcessOutcome>,
 }
@@ -137,6 +148,9 @@ impl Metrics {
                     mpc_solves: a.map(|a| a.mpc_solves),
                     stand_fallback_ticks: a.map(|a| a.stand_fallback_ticks),
                     zmp_margin_min_m: a.and_then(|a| a.zmp_margin_min_m),
+                    zmp_margin_p5_m: a.and_then(|a| a.zmp_margin_p5_m),
+                    fx_mean_n: None,
+                    fx_period_s: None,
                     zmp_inside_fraction: a.and_then(|a| a.zmp_inside_fraction),
                     final_qpos: r.final_qpos.clone(),
                 }
@@ -157,7 +171,20 @@ impl Metrics {
             real_time_factor: sim.sim_time_s / wall,
             bad_messages_unattributed: sim.bad_messages_unattributed,
             robots,
+            payload: sim.payload.clone(),
+            circuit_completed: sim.circuit_completed,
             processes,
+        }
+    }
+
+    /// Adds each robot's mean and dominant period of the estimated longitudinal arm force from
+    /// the recorded telemetry after `from_s`.
+    pub fn add_force_analysis(&mut self, series: &BTreeMap<u16, Vec<(f64, f64)>>, from_s: f64) {
+        for r in &mut self.robots {
+            let Some(s) = series.get(&r.id) else { continue };
+            let s: Vec<(f64, f64)> = s.iter().copied().filter(|(t, _)| *t >= from_s).collect();
+            r.fx_mean_n = crate::analysis::mean(&s.iter().map(|x| x.1).collect::<Vec<_>>());
+            r.fx_period_s = crate::analysis::dominant_period(&s, 0.4, 4.0);
         }
     }
 }

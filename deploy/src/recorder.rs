@@ -1,7 +1,7 @@
 //! The recorder's time series: one CSV per robot of the agents' telemetry, and one of the
 //! sim-server's ground truth. It observes only; nothing it writes goes back into control.
 
-use pacc_protocol::messages::report::{GroundTruth, Telemetry};
+use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, Telemetry};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -9,14 +9,22 @@ use std::path::{Path, PathBuf};
 
 /// Header of `robot-<id>-telemetry.csv`.
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
-    "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s";
+    "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
+/// Header of `payload.csv`.
+pub const PAYLOAD_HEADER: &str =
+    "tick,sim_time_s,x_m,y_m,z_m,bottom_z_m,touching_ground,human_x_m,human_y_m,human_z_m,human_yaw_rad";
 
 /// Writes the CSVs of a run into its output folder.
 pub struct Recorder {
     dir: PathBuf,
+    payload: Option<BufWriter<File>>,
+    /// (t, longitudinal force) per robot, for the analysis.
+    pub force_series: BTreeMap<u16, Vec<(f64, f64)>>,
+    /// Telemetry rows per robot (for the plots).
+    pub rows: BTreeMap<u16, Vec<Telemetry>>,
     telemetry: BTreeMap<u16, BufWriter<File>>,
     truth: BTreeMap<u16, BufWriter<File>>,
     /// Rows that could not be written (disk full…), reported at the end.
@@ -32,6 +40,9 @@ impl Recorder {
     pub fn new(dir: &Path) -> Self {
         Self {
             dir: dir.to_path_buf(),
+            payload: None,
+            force_series: BTreeMap::new(),
+            rows: BTreeMap::new(),
             telemetry: BTreeMap::new(),
             truth: BTreeMap::new(),
             write_errors: 0,
@@ -81,8 +92,29 @@ impl Recorder {
             s[3],
             t.com_xy_m[0],
             t.com_xy_m[1],
-            feet.join(",")
+            feet.join(","),
         );
+        let f = t.arm_force_world_n;
+        let m = t.arm_moment_world_nm;
+        let row = format!(
+            "{row},{},{},{},{},{},{},{},{},{},{},{}",
+            f[0],
+            f[1],
+            f[2],
+            m[0],
+            m[1],
+            m[2],
+            t.arm_force_longitudinal_n,
+            t.arm_moment_sagittal_nm,
+            t.guidance_theta_psi_rad[0],
+            t.guidance_theta_psi_rad[1],
+            t.mpc_status
+        );
+        self.force_series
+            .entry(t.robot.0)
+            .or_default()
+            .push((t.sim_time_s, t.arm_force_longitudinal_n));
+        self.rows.entry(t.robot.0).or_default().push(t.clone());
         let ok = Self::file(
             &self.dir,
             &mut self.telemetry,
@@ -101,9 +133,14 @@ impl Recorder {
         let [x, y, z] = g.base_pos_m;
         let [r, p, yaw] = g.base_rpy_rad;
         let [vx, vy, vz] = g.base_lin_vel_m_s;
+        let h = g.hook_force_world_n;
         let row = format!(
-            "{},{},{x},{y},{z},{r},{p},{yaw},{vx},{vy},{vz}",
-            g.tick, g.sim_time_s
+            "{},{},{x},{y},{z},{r},{p},{yaw},{vx},{vy},{vz},{},{},{}",
+            g.tick,
+            g.sim_time_s,
+            opt(h.map(|h| h[0])),
+            opt(h.map(|h| h[1])),
+            opt(h.map(|h| h[2]))
         );
         let ok = Self::file(
             &self.dir,
@@ -118,9 +155,46 @@ impl Recorder {
         }
     }
 
+    /// Records one payload ground-truth message.
+    pub fn payload(&mut self, p: &PayloadTruth) {
+        if self.payload.is_none() {
+            let f = File::create(self.dir.join("payload.csv"))
+                .ok()
+                .map(BufWriter::new);
+            self.payload = f.and_then(|mut f| writeln!(f, "{PAYLOAD_HEADER}").ok().map(|_| f));
+        }
+        let h = p.human;
+        let ok = self.payload.as_mut().is_some_and(|f| {
+            writeln!(
+                f,
+                "{},{},{},{},{},{},{},{},{},{},{}",
+                p.tick,
+                p.sim_time_s,
+                p.pos_m[0],
+                p.pos_m[1],
+                p.pos_m[2],
+                p.bottom_z_m,
+                u8::from(p.touching_ground),
+                opt(h.map(|h| h[0])),
+                opt(h.map(|h| h[1])),
+                opt(h.map(|h| h[2])),
+                opt(h.map(|h| h[3]))
+            )
+            .is_ok()
+        });
+        if !ok {
+            self.write_errors += 1;
+        }
+    }
+
     /// Flushes every file.
     pub fn flush(&mut self) {
-        for f in self.telemetry.values_mut().chain(self.truth.values_mut()) {
+        for f in self
+            .telemetry
+            .values_mut()
+            .chain(self.truth.values_mut())
+            .chain(self.payload.iter_mut())
+        {
             if f.flush().is_err() {
                 self.write_errors += 1;
             }

@@ -85,6 +85,8 @@ pub struct MpcSettings {
     pub w_force: f64,
     /// Weight on the foothold deviation from eq. (1)–(4).
     pub w_foothold: f64,
+    /// Largest foothold deviation (x and y) from eq. (1)–(4) the MPC may choose (reachability).
+    pub foothold_max_deviation_m: f64,
     /// Linear ZMP slack weight ρ.
     pub w_slack_linear: f64,
     /// Quadratic ZMP slack weight ρ.
@@ -110,6 +112,7 @@ impl Default for MpcSettings {
             w_vel: [200.0, 200.0, 200.0],
             w_force: 1e-3,
             w_foothold: 300.0,
+            foothold_max_deviation_m: 0.03,
             w_slack_linear: 100.0,
             w_slack_quadratic: 1.0,
             f_max_fraction_of_weight: 1.0,

@@ -10,6 +10,7 @@
 //! | `pacc/<world>/human/cmd_vel` | leader → sim | [`VelocityWindow`](crate::messages::leader::VelocityWindow) |
 //! | `pacc/<world>/clock` | sim → leader, recorder | [`Clock`](crate::messages::clock::Clock) |
 //! | `pacc/<world>/diag/robot/<id>/ground_truth` | sim → recorder | [`GroundTruth`](crate::messages::report::GroundTruth) |
+//! | `pacc/<world>/diag/payload` | sim → recorder | [`PayloadTruth`](crate::messages::report::PayloadTruth) |
 //! | `pacc/<world>/diag/report` | sim → recorder | [`SimReport`](crate::messages::report::SimReport) |
 //! | `pacc/<world>/alive/sim` | liveliness token of the sim-server | — |
 //! | `pacc/<world>/alive/leader` | liveliness token of the leader | — |
@@ -126,6 +127,11 @@ impl Keys {
             .strip_prefix(&self.prefix())?
             .strip_prefix("/diag/robot/")?;
         rest.strip_suffix("/ground_truth")?.parse().ok()
+    }
+
+    /// `pacc/<world>/diag/payload`: payload and human ground truth.
+    pub fn payload_truth(&self) -> String {
+        format!("{}/diag/payload", self.prefix())
     }
 
     /// `pacc/<world>/diag/report`: the sim-server's end-of-run report.

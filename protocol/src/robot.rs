@@ -216,7 +216,8 @@ impl RobotDescription {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ArmDescription {
-    /// Position of A in the trunk frame for a front-mounted arm (mirrored in x for the back).
+    /// Position of A in the trunk frame for a front-mounted arm (mirrored in x for the back);
+    /// by default on top of the trunk's front, so the hook hangs at about CoM height.
     pub mount_m: [f64; 3],
     /// Table I segment lengths AB, BC, CD, DE.
     pub segment_m: [f64; 4],
@@ -244,14 +245,17 @@ impl ArmDescription {
     /// The paper's arm.
     pub fn pacc() -> Self {
         Self {
-            mount_m: [0.25, 0.0, 0.0],
+            mount_m: [0.25, 0.0, 0.05],
             segment_m: [0.082, 0.056, 0.271, 0.277],
             inner_angle_deg: [117.6, 164.7, 51.6],
             link_mass_kg: [0.366, 0.162, 0.497, 0.258],
             stiffness_nm_per_rad: [3.5, 8.47, 2.75],
             damping_nm_s_per_rad: [0.26, 1.43, 0.005],
-            spring_ref_rad: [0.0, 0.0, 0.0],
-            joint_range_rad: [[-1.57, 1.57], [-1.3, 0.8], [-1.57, 1.57]],
+            // Joint 2's spring is preloaded (equilibrium 0.5 rad above the zero position) so that
+            // a 3.5 kg share of a payload brings CD to about horizontal, hook ≈ 0.2 m above the
+            // ground; the paper gives no q_a0, only that the hook works lower than in repose.
+            spring_ref_rad: [0.0, -0.5, 0.0],
+            joint_range_rad: [[-1.57, 1.57], [-0.9, 1.2], [-1.57, 1.57]],
         }
     }
 
@@ -277,6 +281,18 @@ impl ArmDescription {
         let d = step(c, cd, e_cd);
         let e = step(d, de, e_de);
         [a, b, c, d, e]
+    }
+
+    /// The hook E in the trunk frame in the zero-position configuration, for an arm on the
+    /// front (`back = false`) or on the back (turned by π about z) of the trunk.
+    pub fn tip_zero_in_trunk(&self, back: bool) -> [f64; 3] {
+        let e = self.zero_pose_points()[4];
+        let s = if back { -1.0 } else { 1.0 };
+        [
+            s * (self.mount_m[0] + e[0]),
+            self.mount_m[1] + s * e[1],
+            self.mount_m[2] + e[2],
+        ]
     }
 
     /// Checks the arm numbers; the error names the field.

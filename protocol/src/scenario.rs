@@ -278,6 +278,48 @@ pub enum ControllerKind {
     Walk,
 }
 
+/// Which MPC formulation the agents run (for the paper's ablation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MpcKind {
+    /// The arm's forces are ignored by the MPC (issue 2/4's controller).
+    Plain,
+    /// The PACC MPC: disturbance model eq. (11)–(14), ZMP with the arm terms eq. (15), Δp_a eq. (2).
+    #[default]
+    Pacc,
+}
+
+/// The follower guidance of Sec. III-A / IV (Fig. 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GuidanceSpec {
+    /// θ₁, θ₂: forward-velocity zone limits of the third link's angle to gravity.
+    pub theta_deg: [f64; 2],
+    /// ψ₁, ψ₂: heading-rate zone limits of joint 1.
+    pub psi_deg: [f64; 2],
+    /// V₁, V₂.
+    pub velocity_m_s: [f64; 2],
+    /// ψ̇₁, ψ̇₂.
+    pub yaw_rate_rad_s: [f64; 2],
+    /// Shift of θ₁, θ₂ (the paper's rope mode: 10°); None: 10° with a rope payload, else 0.
+    pub theta_shift_deg: Option<f64>,
+    /// Natural frequency of the second-order low-pass filter on the zone output.
+    pub filter_hz: f64,
+}
+
+impl Default for GuidanceSpec {
+    fn default() -> Self {
+        Self {
+            theta_deg: [10.0, 25.0],
+            psi_deg: [10.0, 20.0],
+            velocity_m_s: [0.1, 0.2],
+            yaw_rate_rad_s: [0.3, 0.4],
+            theta_shift_deg: None,
+            filter_hz: 0.5,
+        }
+    }
+}
+
 /// The agents' controller section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -292,6 +334,10 @@ pub struct ControllerSpec {
     pub telemetry_every_ticks: u64,
     /// Walking controller settings.
     pub walk: WalkSettings,
+    /// Plain or PACC MPC.
+    pub mpc: MpcKind,
+    /// Follower guidance.
+    pub guidance: GuidanceSpec,
 }
 
 impl Default for ControllerSpec {
@@ -302,6 +348,8 @@ impl Default for ControllerSpec {
             stand_kd_nm_s_per_rad: 3.0,
             telemetry_every_ticks: 10,
             walk: WalkSettings::default(),
+            mpc: MpcKind::Pacc,
+            guidance: GuidanceSpec::default(),
         }
     }
 }

@@ -27,7 +27,9 @@
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::leader::VelocityWindow;
-use pacc_protocol::messages::report::{AgentReport, GroundTruth, RobotStats, SimReport, Telemetry};
+use pacc_protocol::messages::report::{
+    AgentReport, GroundTruth, PayloadStats, RobotStats, SimReport, Telemetry,
+};
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::{Role, StepMode};
 use pacc_protocol::{decode, encode, DecodeError, RobotId, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
@@ -117,6 +119,12 @@ fn telemetry() -> Telemetry {
         base_height_m: 0.337,
         zmp_margin_m: Some(0.031),
         zmp_xy_m: Some([0.5, -0.01]),
+        arm_force_world_n: [-12.0, 1.5, -34.0],
+        arm_moment_world_nm: [0.1, 17.0, -0.2],
+        arm_force_longitudinal_n: -12.0,
+        arm_moment_sagittal_nm: 17.0,
+        guidance_theta_psi_rad: [0.2, -0.05],
+        mpc_status: "solved".into(),
         stance: [true, false, true, true],
         feet_xy_m: [[0.7, 0.13], [0.72, -0.13], [0.2, 0.13], [0.21, -0.14]],
         com_xy_m: [0.45, 0.0],
@@ -135,6 +143,7 @@ fn agent_report() -> AgentReport {
         mpc_solves: 999,
         stand_fallback_ticks: 0,
         zmp_margin_min_m: Some(-0.004),
+        zmp_margin_p5_m: Some(0.01),
         zmp_inside_fraction: Some(0.999),
     }
 }
@@ -147,6 +156,7 @@ fn ground_truth() -> GroundTruth {
         base_pos_m: [3.0, -1.0, 0.34],
         base_rpy_rad: [0.01, -0.02, 3.1],
         base_lin_vel_m_s: [0.19, 0.01, -0.002],
+        hook_force_world_n: Some([-3.0, 0.5, -34.3]),
     }
 }
 
@@ -185,6 +195,13 @@ fn sim_report() -> SimReport {
             robot_stats(0, Role::Leader, false),
             robot_stats(1, Role::Follower, true),
         ],
+        payload: Some(PayloadStats {
+            kind: "rigid_bar".into(),
+            min_height_m: 0.21,
+            touched_ground: false,
+            touching_ticks: 0,
+        }),
+        circuit_completed: Some(false),
     }
 }
 
@@ -434,6 +451,7 @@ fn agent_report_round_trips() {
         mpc_solves: 0,
         stand_fallback_ticks: 1,
         zmp_margin_min_m: None,
+        zmp_margin_p5_m: None,
         zmp_inside_fraction: Some(0.0),
     });
 }
@@ -594,10 +612,13 @@ fn clock_and_report_layout() {
         physics_steps: 0,
         bad_messages_unattributed: 0,
         robots: vec![],
+        payload: None,
+        circuit_completed: None,
     };
     let mut expected = vec![0x02, 0x00, 0x01, b's', 0x01, 0x00];
     expected.extend_from_slice(&[0; 16]);
-    expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00]);
+    // step mode, ticks, physics steps, unattributed, robots length, payload None, circuit None
+    expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00]);
     assert_eq!(encode(&r), expected);
     let some = encode(&SimReport {
         stop_reason: Some("f".into()),

@@ -4,6 +4,7 @@
 use crate::names::Names;
 use pacc_protocol::robot::{leg_sign_x, leg_sign_y, ArmDescription, LinkInertia, RobotDescription};
 use pacc_protocol::scenario::{ArmMount, Payload, RobotSpec, Scenario, Terrain};
+
 use pacc_protocol::RobotId;
 use std::fmt::Write;
 use thiserror::Error;
@@ -34,15 +35,41 @@ fn inertial(out: &mut String, l: &LinkInertia, mirror_x: f64, mirror_y: f64) {
     );
 }
 
-/// The MJCF text of the scenario's world.
-pub fn world_xml(s: &Scenario) -> Result<String, WorldError> {
-    match s.terrain {
-        Terrain::Flat => {}
-        ref t => return Err(WorldError::Unsupported(format!("terrain {t:?}"))),
-    }
-    if s.payload != Payload::None {
-        return Err(WorldError::Unsupported(format!("payload {:?}", s.payload)));
-    }
+/// Where the hooks hang once the arms carry their share of the payload: measured in a first
+/// "settling" world (see [`settling_xml`]) and used to size and place the payload, so that the
+/// run starts from the loaded equilibrium instead of a bar that is too long or too short.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Fit {
+    /// Settled hook position in the world per robot id.
+    pub hooks: std::collections::BTreeMap<u16, [f64; 3]>,
+    /// Settled arm joint angles per robot id.
+    pub arm_q: std::collections::BTreeMap<u16, [f64; 3]>,
+}
+
+/// The world of the scenario with the payload's share hung on each carrier robot's hook as a
+/// point mass, and no payload: the first stage of building a payload world.
+pub fn settling_xml(s: &Scenario) -> Result<String, WorldError> {
+    let cs = carriers(s)?;
+    let share = match &s.payload {
+        Payload::None => 0.0,
+        Payload::RigidBar { mass_kg, .. } | Payload::Rope { mass_kg, .. } => {
+            mass_kg / cs.len().max(1) as f64
+        }
+    };
+    compose(s, None, share)
+}
+
+/// The MJCF text of the scenario's world (`fit`: the settled hooks, when there is a payload).
+pub fn world_xml(s: &Scenario, fit: Option<&Fit>) -> Result<String, WorldError> {
+    compose(s, fit, 0.0)
+}
+
+fn compose(s: &Scenario, fit: Option<&Fit>, hook_mass: f64) -> Result<String, WorldError> {
+    let carriers = if hook_mass > 0.0 {
+        Vec::new()
+    } else {
+        carriers(s)?
+    };
     let r = &s.robot;
     let mut x = String::new();
     let _ = writeln!(x, r#"<mujoco model="pacc-{}">"#, s.name.replace('"', "'"));
@@ -82,10 +109,15 @@ pub fn world_xml(s: &Scenario) -> Result<String, WorldError> {
         r#"<geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="{} 0.005 0.0001"/>"#,
         r.foot_friction
     );
+    terrain_xml(&mut x, s);
     for spec in &s.robots {
-        robot_xml(&mut x, spec, r, &s.arm);
+        robot_xml(&mut x, spec, r, &s.arm, hook_mass);
     }
+    let payload = payload_xml(&mut x, s, &carriers, fit);
     let _ = writeln!(x, "</worldbody>");
+    if let Some(p) = &payload {
+        let _ = writeln!(x, "{p}");
+    }
     let _ = writeln!(x, "<actuator>");
     for spec in &s.robots {
         let n = Names::new(RobotId(spec.id));
@@ -113,7 +145,13 @@ pub fn world_xml(s: &Scenario) -> Result<String, WorldError> {
     Ok(x)
 }
 
-fn robot_xml(x: &mut String, spec: &RobotSpec, r: &RobotDescription, arm: &ArmDescription) {
+fn robot_xml(
+    x: &mut String,
+    spec: &RobotSpec,
+    r: &RobotDescription,
+    arm: &ArmDescription,
+    hook_mass: f64,
+) {
     let n = Names::new(RobotId(spec.id));
     let z0 = r.home_base_height_m() + START_CLEARANCE_M;
     let (c, s) = (
@@ -211,11 +249,11 @@ fn robot_xml(x: &mut String, spec: &RobotSpec, r: &RobotDescription, arm: &ArmDe
         );
         let _ = writeln!(x, "</body></body></body>");
     }
-    arm_xml(x, n, spec.arm_mount, arm);
+    arm_xml(x, n, spec.arm_mount, arm, hook_mass);
     let _ = writeln!(x, "</body>");
 }
 
-fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription) {
+fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription, hook_mass: f64) {
     let [a, b, c, d, e] = arm.zero_pose_points();
     let (pos, quat) = match mount {
         ArmMount::Front => (arm.mount_m, "1 0 0 0"),
@@ -290,7 +328,316 @@ fn arm_xml(x: &mut String, n: Names, mount: ArmMount, arm: &ArmDescription) {
         n.hook(),
         v3(sub(e, d))
     );
+    if hook_mass > 0.0 {
+        let _ = writeln!(
+            x,
+            r#"<geom class="arm" type="sphere" size="0.01" pos="{}" mass="{hook_mass}"/>"#,
+            v3(sub(e, d))
+        );
+    }
     let _ = writeln!(x, "</body></body></body></body>");
+}
+
+/// One end of the payload: a robot's hook or the simulated human's hand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Carrier {
+    /// Robot (scenario id).
+    Robot(u16),
+    /// The simulated human.
+    Human,
+}
+
+/// Name of the human's hand (a mocap body) and of the payload body.
+pub const HUMAN_HAND: &str = "human_hand";
+/// Payload body.
+pub const PAYLOAD: &str = "payload";
+/// Equality constraint (hook) of carrier `i`.
+pub fn hook_eq_name(i: usize) -> String {
+    format!("hook{i}")
+}
+/// Rope tendon of carrier `i`.
+pub fn rope_name(i: usize) -> String {
+    format!("rope{i}")
+}
+
+/// Stair geometry (paper Fig. 4): pallets 55 cm deep, 16 cm bottom, 13 cm top.
+pub const PALLET_DEPTH_M: f64 = 0.55;
+/// Bottom pallet height.
+pub const PALLET_LOW_M: f64 = 0.16;
+/// Top pallet height (stacked on a bottom pallet).
+pub const PALLET_TOP_M: f64 = 0.13;
+/// Stair width.
+pub const PALLET_WIDTH_M: f64 = 1.2;
+/// The circuit: stairs on lane y = 0 from x = 1.5, the turn at x ≈ 5, rocks on lane y = −2.
+pub const CIRCUIT_STAIRS_X_M: f64 = 1.5;
+/// The return lane.
+pub const CIRCUIT_LANE_B_Y_M: f64 = -2.0;
+/// Rock field on the return lane: x range.
+pub const CIRCUIT_ROCKS_X_M: [f64; 2] = [0.5, 3.5];
+/// Rock height on the circuit.
+pub const CIRCUIT_ROCK_HEIGHT_M: f64 = 0.05;
+
+/// The two carriers of the payload: the first two robots, or the first robot and the human.
+pub fn carriers(s: &Scenario) -> Result<Vec<Carrier>, WorldError> {
+    if s.payload == Payload::None {
+        return Ok(Vec::new());
+    }
+    let mut c: Vec<Carrier> = s.robots.iter().map(|r| Carrier::Robot(r.id)).collect();
+    if s.leader.kind == pacc_protocol::scenario::LeaderKind::Human {
+        c.insert(0, Carrier::Human);
+    }
+    if c.len() != 2 {
+        return Err(WorldError::Unsupported(format!(
+            "a payload carried by {} carriers (two for now: robots, or a robot and the human)",
+            c.len()
+        )));
+    }
+    Ok(c)
+}
+
+/// World position of robot `spec`'s hook in the model's reference configuration.
+pub fn hook_world(spec: &RobotSpec, r: &RobotDescription, arm: &ArmDescription) -> [f64; 3] {
+    let t = arm.tip_zero_in_trunk(spec.arm_mount == ArmMount::Back);
+    let (s, c) = spec.start.yaw_rad.sin_cos();
+    let z0 = r.home_base_height_m() + START_CLEARANCE_M;
+    [
+        spec.start.x_m + c * t[0] - s * t[1],
+        spec.start.y_m + s * t[0] + c * t[1],
+        z0 + t[2],
+    ]
+}
+
+/// Where the human's hand starts, `length` beyond the robot's hook along its arm direction, and
+/// the human's heading.
+pub fn human_hand_start(s: &Scenario, length: f64, fit: Option<&Fit>) -> ([f64; 3], f64) {
+    let spec = &s.robots[0];
+    let h = fit
+        .and_then(|f| f.hooks.get(&spec.id).copied())
+        .unwrap_or_else(|| hook_world(spec, &s.robot, &s.arm));
+    let dir = spec.start.yaw_rad
+        + if spec.arm_mount == ArmMount::Back {
+            std::f64::consts::PI
+        } else {
+            0.0
+        };
+    // The human faces away from the robot: it leads, walking where the arm points.
+    (
+        [h[0] + length * dir.cos(), h[1] + length * dir.sin(), h[2]],
+        dir,
+    )
+}
+
+fn carrier_point(s: &Scenario, c: Carrier, length: f64, fit: Option<&Fit>) -> [f64; 3] {
+    match c {
+        Carrier::Robot(id) => fit
+            .and_then(|f| f.hooks.get(&id).copied())
+            .unwrap_or_else(|| {
+                let spec = s.robot_spec(id).expect("carrier robot in scenario");
+                hook_world(spec, &s.robot, &s.arm)
+            }),
+        Carrier::Human => human_hand_start(s, length, fit).0,
+    }
+}
+
+fn payload_xml(
+    x: &mut String,
+    s: &Scenario,
+    carriers: &[Carrier],
+    fit: Option<&Fit>,
+) -> Option<String> {
+    if carriers.is_empty() {
+        return None;
+    }
+    let default_len = match s.payload {
+        Payload::RigidBar {
+            length_m: Some(l), ..
+        } => l,
+        _ => 1.0,
+    };
+    if carriers.contains(&Carrier::Human) {
+        let (p, yaw) = human_hand_start(s, default_len, fit);
+        let _ = writeln!(
+            x,
+            r#"<body name="{HUMAN_HAND}" mocap="true" pos="{}" quat="{} 0 0 {}"><geom type="sphere" size="0.04" contype="0" conaffinity="0" rgba="0.9 0.7 0.6 1"/><site name="{HUMAN_HAND}_site" size="0.01"/></body>"#,
+            v3(p),
+            (yaw / 2.0).cos(),
+            (yaw / 2.0).sin()
+        );
+    }
+    let a = carrier_point(s, carriers[0], default_len, fit);
+    let b = carrier_point(s, carriers[1], default_len, fit);
+    let mut eq = String::from(
+        "<equality>
+",
+    );
+    let mut tendons = String::new();
+    match &s.payload {
+        Payload::None => return None,
+        Payload::RigidBar { mass_kg, .. } => {
+            let mid = [
+                (a[0] + b[0]) / 2.0,
+                (a[1] + b[1]) / 2.0,
+                (a[2] + b[2]) / 2.0,
+            ];
+            let ra = [a[0] - mid[0], a[1] - mid[1], a[2] - mid[2]];
+            let rb = [b[0] - mid[0], b[1] - mid[1], b[2] - mid[2]];
+            let _ = writeln!(
+                x,
+                r#"<body name="{PAYLOAD}" pos="{}"><freejoint name="payload_root"/><geom name="payload_geom" type="capsule" size="0.02" fromto="{} {}" mass="{mass_kg}" contype="1" conaffinity="0" rgba="0.55 0.35 0.2 1"/><site name="payload_end0" pos="{}" size="0.01"/><site name="payload_end1" pos="{}" size="0.01"/></body>"#,
+                v3(mid),
+                v3(ra),
+                v3(rb),
+                v3(ra),
+                v3(rb)
+            );
+            for (i, c) in carriers.iter().enumerate() {
+                match c {
+                    Carrier::Robot(id) => {
+                        let n = Names::new(RobotId(*id));
+                        let _ = writeln!(
+                            eq,
+                            r#"<connect name="{}" site1="{}" site2="payload_end{i}"/>"#,
+                            hook_eq_name(i),
+                            n.hook()
+                        );
+                    }
+                    Carrier::Human => {
+                        // Compliant grip: a soft, critically damped ball joint at the hand.
+                        let _ = writeln!(
+                            eq,
+                            r#"<connect name="{}" site1="{HUMAN_HAND}_site" site2="payload_end{i}" solref="0.05 1"/>"#,
+                            hook_eq_name(i)
+                        );
+                    }
+                }
+            }
+        }
+        Payload::Rope {
+            mass_kg,
+            rope_length_m,
+        } => {
+            let half = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
+                .sqrt()
+                / 2.0;
+            let sag = (rope_length_m.powi(2) - half.powi(2)).max(0.0).sqrt() * 0.95;
+            let mid = [
+                (a[0] + b[0]) / 2.0,
+                (a[1] + b[1]) / 2.0,
+                (a[2] + b[2]) / 2.0 - sag,
+            ];
+            let _ = writeln!(
+                x,
+                r#"<body name="{PAYLOAD}" pos="{}"><freejoint name="payload_root"/><geom name="payload_geom" type="box" size="0.06 0.06 0.04" mass="{mass_kg}" contype="1" conaffinity="0" rgba="0.55 0.35 0.2 1"/><site name="payload_top" pos="0 0 0.04" size="0.01"/></body>"#,
+                v3(mid)
+            );
+            tendons.push_str(
+                "<tendon>
+",
+            );
+            for (i, c) in carriers.iter().enumerate() {
+                let site = match c {
+                    Carrier::Robot(id) => Names::new(RobotId(*id)).hook(),
+                    Carrier::Human => format!("{HUMAN_HAND}_site"),
+                };
+                let _ = writeln!(
+                    tendons,
+                    r#"<spatial name="{}" limited="true" range="0 {rope_length_m}" width="0.004" rgba="0.8 0.8 0.7 1"><site site="{site}"/><site site="payload_top"/></spatial>"#,
+                    rope_name(i)
+                );
+            }
+            tendons.push_str(
+                "</tendon>
+",
+            );
+        }
+    }
+    eq.push_str(
+        "</equality>
+",
+    );
+    if eq
+        == "<equality>
+</equality>
+"
+    {
+        eq.clear();
+    }
+    Some(format!("{eq}{tendons}"))
+}
+
+/// Deterministic pseudo-random numbers for the rock field (xorshift64*).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn stairs_xml(x: &mut String, x0: f64, y: f64) {
+    let w = PALLET_WIDTH_M / 2.0;
+    let d = PALLET_DEPTH_M / 2.0;
+    let steps = [
+        (x0 + d, PALLET_LOW_M),
+        (x0 + 3.0 * d, PALLET_LOW_M + PALLET_TOP_M),
+        (x0 + 5.0 * d, PALLET_LOW_M),
+    ];
+    for (i, (cx, h)) in steps.iter().enumerate() {
+        let _ = writeln!(
+            x,
+            r#"<geom name="pallet{i}" type="box" pos="{cx} {y} {}" size="{d} {w} {}" contype="1" conaffinity="1" rgba="0.7 0.55 0.35 1"/>"#,
+            h / 2.0,
+            h / 2.0
+        );
+    }
+}
+
+fn rocks_xml(x: &mut String, seed: u64, x_range: [f64; 2], y: f64, max_h: f64) {
+    let mut rng = Rng(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    let n = ((x_range[1] - x_range[0]) * 12.0) as usize;
+    for i in 0..n {
+        let cx = x_range[0] + rng.next() * (x_range[1] - x_range[0]);
+        let cy = y + (rng.next() - 0.5) * 1.0;
+        let h = max_h * (0.3 + 0.7 * rng.next());
+        let (sx, sy) = (0.04 + 0.08 * rng.next(), 0.04 + 0.08 * rng.next());
+        let yaw = rng.next() * std::f64::consts::PI;
+        let _ = writeln!(
+            x,
+            r#"<geom name="rock{i}" type="box" pos="{cx} {cy} {}" size="{sx} {sy} {}" euler="0 0 {yaw}" contype="1" conaffinity="1" rgba="0.5 0.5 0.48 1"/>"#,
+            h / 2.0,
+            h / 2.0
+        );
+    }
+}
+
+fn terrain_xml(x: &mut String, s: &Scenario) {
+    match &s.terrain {
+        Terrain::Flat => {}
+        Terrain::Stairs { start_x_m } => stairs_xml(x, *start_x_m, 0.0),
+        Terrain::Rocks {
+            start_x_m,
+            length_m,
+            max_height_m,
+        } => rocks_xml(
+            x,
+            s.seed,
+            [*start_x_m, start_x_m + length_m],
+            0.0,
+            *max_height_m,
+        ),
+        Terrain::Circuit => {
+            stairs_xml(x, CIRCUIT_STAIRS_X_M, 0.0);
+            rocks_xml(
+                x,
+                s.seed,
+                CIRCUIT_ROCKS_X_M,
+                CIRCUIT_LANE_B_Y_M,
+                CIRCUIT_ROCK_HEIGHT_M,
+            );
+        }
+    }
 }
 
 /// Sensor names in the order [`crate::world`] reads them.
@@ -368,7 +715,7 @@ mod tests {
 
     #[test]
     fn world_has_every_robot_with_arm_motors_and_sensors() {
-        let xml = world_xml(&scenario("")).unwrap();
+        let xml = world_xml(&scenario(""), None).unwrap();
         for id in ["r0_", "r3_"] {
             assert_eq!(xml.matches(&format!("<motor name=\"{id}")).count(), 12);
             assert_eq!(xml.matches(&format!("<touch name=\"{id}")).count(), 4);
@@ -386,8 +733,34 @@ mod tests {
     }
 
     #[test]
-    fn unsupported_features_are_refused_by_name() {
-        let s = scenario("[terrain]\nkind = \"circuit\"\n");
-        assert!(matches!(world_xml(&s), Err(WorldError::Unsupported(t)) if t.contains("Circuit")));
+    fn payloads_hook_to_the_carriers() {
+        let bar = world_xml(
+            &scenario("[payload]\nkind = \"rigid_bar\"\nmass_kg = 7.0\n"),
+            None,
+        )
+        .unwrap();
+        assert!(
+            bar.contains(r#"<connect name="hook0" site1="r0_hook" site2="payload_end0"/>"#),
+            "{bar}"
+        );
+        assert!(bar.contains(r#"site1="r3_hook" site2="payload_end1""#));
+        assert!(bar.contains(r#"mass="7""#));
+        let rope = world_xml(
+            &scenario("[payload]\nkind = \"rope\"\nmass_kg = 2.0\nrope_length_m = 0.3\n"),
+            None,
+        )
+        .unwrap();
+        assert_eq!(rope.matches("<spatial").count(), 2);
+        assert!(rope.contains(r#"range="0 0.3""#));
+    }
+
+    #[test]
+    fn terrain_is_built_and_rocks_are_seeded() {
+        let a = world_xml(&scenario("[terrain]\nkind = \"circuit\"\n"), None);
+        let a = a.unwrap();
+        assert_eq!(a.matches("pallet").count(), 3);
+        assert!(a.matches("<geom name=\"rock").count() > 20);
+        let b = world_xml(&scenario("[terrain]\nkind = \"circuit\"\n"), None).unwrap();
+        assert_eq!(a, b, "same seed, same rocks");
     }
 }

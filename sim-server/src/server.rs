@@ -8,8 +8,10 @@ use pacc_deploy::process::{BadMessages, Shutdown};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
-use pacc_protocol::messages::report::{GroundTruth, SimReport};
+use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::report::{GroundTruth, PayloadStats, PayloadTruth, SimReport};
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
+use pacc_protocol::scenario::Payload;
 use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::{decode, encode, RobotId};
 use std::collections::{BTreeSet, HashMap};
@@ -33,6 +35,7 @@ pub struct SimOptions {
 
 enum Event {
     Command(RobotId, JointCommand),
+    HumanWindow(VelocityWindow),
     Bad(Option<RobotId>, String, String),
     AgentAlive(RobotId, bool),
     LeaderAlive(bool),
@@ -107,6 +110,22 @@ pub fn run(
         })
         .wait()
         .map_err(z)?;
+    let txh = tx.clone();
+    let human_key = keys.human_cmd_vel();
+    let _human = session
+        .declare_subscriber(&human_key)
+        .callback(move |sample| {
+            let ev = match decode::<VelocityWindow>(&sample.payload().to_bytes()) {
+                Err(e) => Event::Bad(None, sample.key_expr().as_str().to_string(), e.to_string()),
+                Ok(w) => match w.validate() {
+                    Err(e) => Event::Bad(None, sample.key_expr().as_str().to_string(), e),
+                    Ok(()) => Event::HumanWindow(w),
+                },
+            };
+            let _ = txh.send(ev);
+        })
+        .wait()
+        .map_err(z)?;
     drop(tx);
 
     let block = CongestionControl::Block;
@@ -145,6 +164,26 @@ pub fn run(
         .congestion_control(block)
         .wait()
         .map_err(z)?;
+    let payload_pub = session
+        .declare_publisher(keys.payload_truth())
+        .wait()
+        .map_err(z)?;
+    let has_human = world.has_human();
+    let mut human_windows: std::collections::VecDeque<VelocityWindow> =
+        std::collections::VecDeque::new();
+    let mut payload_stats = match &scenario.payload {
+        Payload::None => None,
+        p => Some(PayloadStats {
+            kind: match p {
+                Payload::RigidBar { .. } => "rigid_bar".into(),
+                _ => "rope".into(),
+            },
+            min_height_m: f64::INFINITY,
+            touched_ground: false,
+            touching_ticks: 0,
+        }),
+    };
+    let mut circuit = crate::stats::CircuitProgress::new(&scenario.terrain);
     let _token = session
         .liveliness()
         .declare_token(keys.alive_sim())
@@ -164,38 +203,47 @@ pub fn run(
     let mut bad_log = BadMessages::default();
     let mut leader_live = false;
 
-    let mut handle =
-        |event: Event, slots: &mut Vec<RobotSlot>, leader_live: &mut bool, tick: u64| match event {
-            Event::Command(id, c) => {
-                if let Some(&i) = index.get(&id) {
-                    if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
-                        slots[i].pending = Some(c.clone());
-                    }
-                    slots[i].last = Some((c, Instant::now()));
-                } else {
-                    unattributed.record(
-                        &keys.robot(id, RobotChannel::Command),
-                        "robot not in the scenario",
-                    );
-                }
+    let mut handle = |event: Event,
+                      slots: &mut Vec<RobotSlot>,
+                      leader_live: &mut bool,
+                      human: &mut std::collections::VecDeque<VelocityWindow>,
+                      tick: u64| match event {
+        Event::HumanWindow(w) => {
+            human.push_back(w);
+            while human.len() > 4096 || human.front().is_some_and(|f| f.until_tick + 2000 < tick) {
+                human.pop_front();
             }
-            Event::Bad(id, key, why) => {
-                match id.and_then(|id| index.get(&id)) {
-                    Some(&i) => slots[i].stats.bad_messages += 1,
-                    None => unattributed.record(&key, &why),
+        }
+        Event::Command(id, c) => {
+            if let Some(&i) = index.get(&id) {
+                if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
+                    slots[i].pending = Some(c.clone());
                 }
-                bad_log.record(&key, &why);
+                slots[i].last = Some((c, Instant::now()));
+            } else {
+                unattributed.record(
+                    &keys.robot(id, RobotChannel::Command),
+                    "robot not in the scenario",
+                );
             }
-            Event::AgentAlive(id, up) => {
-                if let Some(&i) = index.get(&id) {
-                    if slots[i].live != up {
-                        tracing::info!(robot = %id, "agent {}", if up { "up" } else { "gone" });
-                    }
-                    slots[i].live = up;
+        }
+        Event::Bad(id, key, why) => {
+            match id.and_then(|id| index.get(&id)) {
+                Some(&i) => slots[i].stats.bad_messages += 1,
+                None => unattributed.record(&key, &why),
+            }
+            bad_log.record(&key, &why);
+        }
+        Event::AgentAlive(id, up) => {
+            if let Some(&i) = index.get(&id) {
+                if slots[i].live != up {
+                    tracing::info!(robot = %id, "agent {}", if up { "up" } else { "gone" });
                 }
+                slots[i].live = up;
             }
-            Event::LeaderAlive(up) => *leader_live = up,
-        };
+        }
+        Event::LeaderAlive(up) => *leader_live = up,
+    };
 
     // Startup: wait for every agent (and the leader) to be up.
     let deadline = Instant::now() + Duration::from_secs_f64(scenario.startup_timeout_s);
@@ -231,7 +279,7 @@ pub fn run(
         }
         let _ = clock_pub.put(encode(&clock(0, RunState::Waiting))).wait();
         if let Ok(ev) = rx.recv_timeout(Duration::from_millis(100)) {
-            handle(ev, &mut slots, &mut leader_live, 0);
+            handle(ev, &mut slots, &mut leader_live, &mut human_windows, 0);
         }
     }
 
@@ -263,9 +311,12 @@ pub fn run(
                     let deadline = Instant::now() + timeout;
                     loop {
                         while let Ok(ev) = rx.try_recv() {
-                            handle(ev, &mut slots, &mut leader_live, tick);
+                            handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
                         }
-                        if slots.iter().all(|s| !s.live || s.pending.is_some()) {
+                        let human_ready = !has_human
+                            || !leader_live
+                            || human_windows.iter().any(|w| w.covers(tick));
+                        if human_ready && slots.iter().all(|s| !s.live || s.pending.is_some()) {
                             break;
                         }
                         let now = Instant::now();
@@ -273,7 +324,7 @@ pub fn run(
                             break;
                         }
                         if let Ok(ev) = rx.recv_timeout(deadline - now) {
-                            handle(ev, &mut slots, &mut leader_live, tick);
+                            handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
                         }
                     }
                     for (i, s) in slots.iter_mut().enumerate() {
@@ -304,11 +355,11 @@ pub fn run(
                             break;
                         }
                         if let Ok(ev) = rx.recv_timeout(next_wall - now) {
-                            handle(ev, &mut slots, &mut leader_live, tick);
+                            handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
                         }
                     }
                     while let Ok(ev) = rx.try_recv() {
-                        handle(ev, &mut slots, &mut leader_live, tick);
+                        handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
                     }
                     let now = Instant::now();
                     for (i, s) in slots.iter_mut().enumerate() {
@@ -328,11 +379,46 @@ pub fn run(
                     }
                 }
             }
+            if has_human {
+                // The latest window covering this tick; none (leader gone or late): the human stops.
+                let cmd = human_windows
+                    .iter()
+                    .rev()
+                    .find(|w| w.covers(tick))
+                    .map_or([0.0; 3], |w| [w.vx_m_s, w.vy_m_s, w.yaw_rate_rad_s]);
+                world.move_human(cmd, scenario.control_dt_s);
+            }
             world.step_tick();
             ticks = tick + 1;
+            let hook_forces = world.hook_forces();
+            if let Some(ps) = world.payload_state() {
+                if let Some(st) = payload_stats.as_mut() {
+                    st.min_height_m = st.min_height_m.min(ps.bottom_z_m);
+                    if ps.touching_ground {
+                        st.touched_ground = true;
+                        st.touching_ticks += 1;
+                    }
+                }
+                if ticks.is_multiple_of(GROUND_TRUTH_EVERY_TICKS) {
+                    let pt = PayloadTruth {
+                        tick: ticks,
+                        sim_time_s: world.time_s(),
+                        pos_m: ps.pos_m,
+                        bottom_z_m: ps.bottom_z_m,
+                        touching_ground: ps.touching_ground,
+                        human: world.human_pose(),
+                    };
+                    let _ = payload_pub.put(encode(&pt)).wait();
+                }
+            }
             for (i, s) in slots.iter_mut().enumerate() {
                 let pose = world.base_pose(i);
                 s.stats.observe(&pose);
+                if scenario.leader_robot() == Some(s.id.0)
+                    || (i == 0 && scenario.leader_robot().is_none())
+                {
+                    circuit.observe(pose.pos_m);
+                }
                 if ticks.is_multiple_of(GROUND_TRUTH_EVERY_TICKS) {
                     let gt = GroundTruth {
                         robot: s.id,
@@ -341,6 +427,9 @@ pub fn run(
                         base_pos_m: pose.pos_m,
                         base_rpy_rad: rpy(pose.quat_wxyz),
                         base_lin_vel_m_s: pose.lin_vel_m_s,
+                        hook_force_world_n: hook_forces.iter().find_map(|(c, f)| {
+                            (*c == crate::mjcf::Carrier::Robot(s.id.0)).then_some(*f)
+                        }),
                     };
                     let _ = truth_pubs[i].put(encode(&gt)).wait();
                 }
@@ -376,6 +465,8 @@ pub fn run(
         physics_steps: world.physics_steps(),
         bad_messages_unattributed: unattributed.count(),
         robots,
+        payload: payload_stats,
+        circuit_completed: circuit.completed(),
     };
     session
         .put(keys.sim_report(), encode(&report))

@@ -18,6 +18,53 @@ pub fn rpy(quat_wxyz: [f64; 4]) -> [f64; 3] {
     [r, p, yaw]
 }
 
+/// Progress of the leader along the paper's two-stage circuit: past the stairs on lane A
+/// (x beyond the last pallet), then back along lane B past the rock field's start.
+#[derive(Debug, Clone)]
+pub struct CircuitProgress {
+    active: bool,
+    stairs_done: bool,
+    done: bool,
+}
+
+impl CircuitProgress {
+    /// Tracks progress when `terrain` is the circuit.
+    pub fn new(terrain: &pacc_protocol::scenario::Terrain) -> Self {
+        Self {
+            active: matches!(terrain, pacc_protocol::scenario::Terrain::Circuit),
+            stairs_done: false,
+            done: false,
+        }
+    }
+
+    /// Adds one position of the leader (robot or human's side: the first robot when a human leads).
+    pub fn observe(&mut self, p: [f64; 3]) {
+        use crate::mjcf::{
+            CIRCUIT_LANE_B_Y_M, CIRCUIT_ROCKS_X_M, CIRCUIT_STAIRS_X_M, PALLET_DEPTH_M,
+        };
+        if !self.active {
+            return;
+        }
+        if !self.stairs_done
+            && p[0] > CIRCUIT_STAIRS_X_M + 3.0 * PALLET_DEPTH_M + 0.4
+            && p[1].abs() < 0.7
+        {
+            self.stairs_done = true;
+        }
+        if self.stairs_done
+            && p[0] < CIRCUIT_ROCKS_X_M[0] - 0.2
+            && (p[1] - CIRCUIT_LANE_B_Y_M).abs() < 0.8
+        {
+            self.done = true;
+        }
+    }
+
+    /// None off the circuit; else whether the circuit was completed.
+    pub fn completed(&self) -> Option<bool> {
+        self.active.then_some(self.done)
+    }
+}
+
 /// Accumulates one robot's statistics tick by tick.
 #[derive(Debug, Clone)]
 pub struct StatsAccumulator {

@@ -1,7 +1,10 @@
 //! The MuJoCo world of a scenario through FFI (mujoco-rs): build, read sensors, apply torques,
 //! step. Everything here is synchronous and single-threaded; determinism follows.
 
-use crate::mjcf::{world_xml, WorldError};
+use crate::mjcf::{
+    carriers, hook_eq_name, human_hand_start, settling_xml, world_xml, Carrier, Fit, WorldError,
+    HUMAN_HAND, PAYLOAD,
+};
 use crate::names::Names;
 use mujoco_rs::prelude::*;
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
@@ -46,6 +49,7 @@ struct SensorAdr {
 struct RobotHandles {
     id: RobotId,
     feet: [usize; N_LEGS],
+    hook_site: usize,
     qpos_adr: usize,
     dof_adr: usize,
     leg_qpos: [usize; N_LEG_JOINTS],
@@ -67,10 +71,25 @@ pub struct BasePose {
     pub lin_vel_m_s: [f64; 3],
 }
 
+/// The payload and the human's hand, when the scenario has them.
+#[derive(Debug, Clone)]
+struct PayloadHandles {
+    body: usize,
+    geom: usize,
+    /// (carrier, equality id) of each hook.
+    hooks: Vec<(Carrier, usize)>,
+    /// Mocap index of the human's hand.
+    hand_mocap: Option<usize>,
+    /// Human hand pose: x, y, z, heading.
+    hand: [f64; 4],
+}
+
 /// The simulated world.
 pub struct World {
     data: MjData<Arc<MjModel>>,
     robots: Vec<RobotHandles>,
+    payload: Option<PayloadHandles>,
+    floor_geoms: Vec<usize>,
     steps_per_tick: u64,
     physics_steps: u64,
 }
@@ -78,7 +97,36 @@ pub struct World {
 impl World {
     /// Builds the world of `scenario` and puts every robot in its home pose.
     pub fn new(scenario: &Scenario) -> Result<Self, BuildError> {
-        let xml = world_xml(scenario)?;
+        let fit = if carriers(scenario)?.is_empty() {
+            None
+        } else {
+            Some(Self::settle_hooks(scenario)?)
+        };
+        let mut w = Self::build(&world_xml(scenario, fit.as_ref())?, scenario, fit.as_ref())?;
+        if fit.is_some() {
+            w.settle_payload(1.0);
+        }
+        Ok(w)
+    }
+
+    /// Stage one of a payload world: hang each carrier's share on its hook, hold the robots,
+    /// let the arms settle, and measure where the hooks end up.
+    fn settle_hooks(scenario: &Scenario) -> Result<Fit, BuildError> {
+        let mut w = Self::build(&settling_xml(scenario)?, scenario, None)?;
+        w.hold_and_settle(4.0);
+        let mut fit = Fit::default();
+        for (i, r) in w.robots.iter().enumerate() {
+            let q = w.data.qpos();
+            fit.arm_q.insert(
+                r.id.0,
+                [q[r.arm_qpos[0]], q[r.arm_qpos[1]], q[r.arm_qpos[2]]],
+            );
+            fit.hooks.insert(r.id.0, w.hook_position(i));
+        }
+        Ok(fit)
+    }
+
+    fn build(xml: &str, scenario: &Scenario, fit: Option<&Fit>) -> Result<Self, BuildError> {
         let model = Arc::new(
             MjModel::from_xml_string(&xml).map_err(|e| BuildError::Compile(e.to_string()))?,
         );
@@ -93,11 +141,33 @@ impl World {
             for (i, adr) in r.leg_qpos.iter().enumerate() {
                 qpos[*adr] = home[i % 3];
             }
+            if let Some(q) = fit.and_then(|f| f.arm_q.get(&r.id.0)) {
+                for (adr, v) in r.arm_qpos.iter().zip(q) {
+                    qpos[*adr] = *v;
+                }
+            }
         }
         data.forward();
+        let payload = if fit.is_some() {
+            payload_handles(&model, scenario, fit)?
+        } else {
+            None
+        };
+        let robot_bodies: Vec<usize> = Vec::new();
+        let _ = robot_bodies;
+        // Every geom that is neither a robot's nor the payload's is ground or terrain.
+        let mut floor_geoms = Vec::new();
+        for g in 0..model.ffi().ngeom as usize {
+            let name = model.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
+            if name == "floor" || name.starts_with("pallet") || name.starts_with("rock") {
+                floor_geoms.push(g);
+            }
+        }
         Ok(Self {
             data,
             robots,
+            payload,
+            floor_geoms,
             steps_per_tick: scenario.physics_steps_per_tick(),
             physics_steps: 0,
         })
@@ -245,6 +315,219 @@ impl World {
     }
 }
 
+fn payload_handles(
+    model: &MjModel,
+    scenario: &Scenario,
+    fit: Option<&Fit>,
+) -> Result<Option<PayloadHandles>, BuildError> {
+    let cs = carriers(scenario)?;
+    if cs.is_empty() {
+        return Ok(None);
+    }
+    let find = |ty: MjtObjBase, name: &str| {
+        model
+            .name_to_id(ty, name)
+            .ok_or(BuildError::Missing(name.to_string()))
+    };
+    let body = find(MjtObjBase::mjOBJ_BODY, PAYLOAD)?;
+    let geom = find(MjtObjBase::mjOBJ_GEOM, "payload_geom")?;
+    let mut hooks = Vec::new();
+    for (i, c) in cs.iter().enumerate() {
+        if let Some(eq) = model.name_to_id(MjtObjBase::mjOBJ_EQUALITY, &hook_eq_name(i)) {
+            hooks.push((*c, eq));
+        }
+    }
+    let (hand_mocap, hand) = if cs.contains(&Carrier::Human) {
+        let b = find(MjtObjBase::mjOBJ_BODY, HUMAN_HAND)?;
+        let len = match scenario.payload {
+            pacc_protocol::scenario::Payload::RigidBar {
+                length_m: Some(l), ..
+            } => l,
+            _ => 1.0,
+        };
+        let (p, yaw) = human_hand_start(scenario, len, fit);
+        (
+            Some(model.body_mocapid()[b] as usize),
+            [p[0], p[1], p[2], yaw],
+        )
+    } else {
+        (None, [0.0; 4])
+    };
+    Ok(Some(PayloadHandles {
+        body,
+        geom,
+        hooks,
+        hand_mocap,
+        hand,
+    }))
+}
+
+/// The payload's state at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadState {
+    /// Payload body position.
+    pub pos_m: [f64; 3],
+    /// Lowest point of the payload geometry (approximate: its bounding sphere's bottom).
+    pub bottom_z_m: f64,
+    /// Whether the payload touches the ground or the terrain.
+    pub touching_ground: bool,
+}
+
+impl World {
+    /// The force each hook's constraint applies on its carrier (world frame), in carrier order:
+    /// what the payload does to the arm tip (the ground truth of eq. (6)).
+    pub fn hook_forces(&self) -> Vec<(Carrier, [f64; 3])> {
+        let Some(p) = &self.payload else {
+            return Vec::new();
+        };
+        let types = self.data.efc_type();
+        let ids = self.data.efc_id();
+        // SAFETY: efc_force is computed by mj_step / mj_forward, which ran before any read.
+        let force = unsafe { self.data.efc_force() };
+        p.hooks
+            .iter()
+            .map(|(c, eq)| {
+                let mut f = [0.0; 3];
+                let mut k = 0;
+                for i in 0..types.len() {
+                    if types[i] == MjtConstraint::mjCNSTR_EQUALITY
+                        && ids[i] as usize == *eq
+                        && k < 3
+                    {
+                        // efc_force is the force on body1 (the carrier's side).
+                        f[k] = force[i];
+                        k += 1;
+                    }
+                }
+                (*c, f)
+            })
+            .collect()
+    }
+
+    /// The payload's state, if there is one.
+    pub fn payload_state(&self) -> Option<PayloadState> {
+        let p = self.payload.as_ref()?;
+        let pos = self.data.xpos()[p.body];
+        let gp = self.data.geom_xpos()[p.geom];
+        let gm = self.data.geom_xmat()[p.geom];
+        let size = self.data.model().geom_size()[p.geom];
+        let d = self.data.ffi();
+        // SAFETY: `contact` holds `ncon` initialized entries after mj_step / mj_forward.
+        let contacts = unsafe { std::slice::from_raw_parts(d.contact, d.ncon.max(0) as usize) };
+        let touching = contacts.iter().any(|c| {
+            let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
+            (a == p.geom && self.floor_geoms.contains(&b))
+                || (b == p.geom && self.floor_geoms.contains(&a))
+        });
+        // Lowest point: a capsule's lower end minus its radius; a box's lowest corner.
+        let bottom = match self.data.model().geom_type()[p.geom] {
+            MjtGeomBase::mjGEOM_CAPSULE => gp[2] - (gm[8] * size[1]).abs() - size[0],
+            _ => {
+                let half = (0..3).map(|i| (gm[6 + i] * size[i]).abs()).sum::<f64>();
+                gp[2] - half
+            }
+        };
+        Some(PayloadState {
+            pos_m: pos,
+            bottom_z_m: bottom,
+            touching_ground: touching,
+        })
+    }
+
+    /// Moves the human's hand by one control tick with velocity (vx, vy, yaw rate) in its own
+    /// heading frame.
+    pub fn move_human(&mut self, cmd: [f64; 3], dt: f64) {
+        let Some(p) = self.payload.as_mut() else {
+            return;
+        };
+        let Some(m) = p.hand_mocap else { return };
+        let [x, y, z, yaw] = p.hand;
+        let (s, c) = yaw.sin_cos();
+        let h = [
+            x + dt * (c * cmd[0] - s * cmd[1]),
+            y + dt * (s * cmd[0] + c * cmd[1]),
+            z,
+            yaw + dt * cmd[2],
+        ];
+        p.hand = h;
+        self.data.mocap_pos_mut()[m] = [h[0], h[1], h[2]];
+        self.data.mocap_quat_mut()[m] = [(h[3] / 2.0).cos(), 0.0, 0.0, (h[3] / 2.0).sin()];
+    }
+
+    /// Brings the arms and the payload to rest in their loaded equilibrium before the run: the
+    /// robots are held in their start pose (trunks and legs reset after every step) while the
+    /// passive arm joints and the payload settle with extra numerical damping; then every
+    /// velocity is zeroed. Deterministic, and the run starts from a static state instead of
+    /// dropping the payload onto the springs at t = 0.
+    pub fn settle_payload(&mut self, seconds: f64) {
+        if self.payload.is_some() {
+            self.hold_and_settle(seconds);
+        }
+    }
+
+    fn hook_position(&self, idx: usize) -> [f64; 3] {
+        self.data.site_xpos()[self.robots[idx].hook_site]
+    }
+
+    /// Holds every trunk and leg in place and damps everything else to rest.
+    fn hold_and_settle(&mut self, seconds: f64) {
+        let held: Vec<(Vec<usize>, Vec<f64>)> = self
+            .robots
+            .iter()
+            .map(|r| {
+                let mut adrs: Vec<usize> = (r.qpos_adr..r.qpos_adr + 7).collect();
+                adrs.extend_from_slice(&r.leg_qpos);
+                let q = self.data.qpos();
+                let values = adrs.iter().map(|a| q[*a]).collect();
+                (adrs, values)
+            })
+            .collect();
+        let frozen_dofs: Vec<usize> = self
+            .robots
+            .iter()
+            .flat_map(|r| (r.dof_adr..r.dof_adr + 6).chain(r.leg_dof.iter().copied()))
+            .collect();
+        let dt = self.data.model().opt().timestep;
+        let steps = (seconds / dt).round() as usize;
+        self.data.ctrl_mut().iter_mut().for_each(|c| *c = 0.0);
+        for _ in 0..steps {
+            self.data.step();
+            let q = self.data.qpos_mut();
+            for (adrs, values) in &held {
+                for (a, v) in adrs.iter().zip(values) {
+                    q[*a] = *v;
+                }
+            }
+            let qvel = self.data.qvel_mut();
+            qvel.iter_mut().for_each(|v| *v *= 0.98);
+            for d in &frozen_dofs {
+                qvel[*d] = 0.0;
+            }
+        }
+        self.data.qvel_mut().iter_mut().for_each(|v| *v = 0.0);
+        // SAFETY: plain field write on the data we own; no pointer is involved.
+        unsafe {
+            self.data.ffi_mut().time = 0.0;
+        }
+        self.data.forward();
+    }
+
+    /// Whether the world has a simulated human.
+    pub fn has_human(&self) -> bool {
+        self.payload
+            .as_ref()
+            .is_some_and(|p| p.hand_mocap.is_some())
+    }
+
+    /// The human's hand pose (x, y, z, heading).
+    pub fn human_pose(&self) -> Option<[f64; 4]> {
+        self.payload
+            .as_ref()
+            .filter(|p| p.hand_mocap.is_some())
+            .map(|p| p.hand)
+    }
+}
+
 fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHandles, BuildError> {
     let n = Names::new(id);
     let find =
@@ -292,6 +575,7 @@ fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHan
     Ok(RobotHandles {
         id,
         feet,
+        hook_site: find(MjtObjBase::mjOBJ_SITE, n.hook())?,
         qpos_adr: model.jnt_qposadr()[root] as usize,
         dof_adr: model.jnt_dofadr()[root] as usize,
         leg_qpos,

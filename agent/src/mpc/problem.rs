@@ -103,6 +103,8 @@ impl Layout {
                 prev = now;
             }
         }
+        // Foothold box: |ℓ − ℓ_ref| ≤ bound in x and y.
+        n_ineq += 4 * landings.len();
         Self {
             n_y,
             contacts: contacts.to_vec(),
@@ -246,6 +248,20 @@ pub fn assemble(
             b[row + 6 + i] += c_r[i];
         }
         b[row + 11] -= dt * g; // ṙ_z gains dt·g_z, g_z = −9.81
+                               // Arm disturbance, eq. (12)/(13): ṙ gains dt·d_lin/m with d_lin,xy = f⁰ − k̄ (r_k − r⁰).
+        let d = &input.disturbance;
+        for axis in 0..2 {
+            on_xk(a, b, 9 + axis, 3 + axis, -dt * d.k_bar_xy[axis] / m);
+            b[row + 9 + axis] += dt / m * (d.f0[axis] + d.k_bar_xy[axis] * d.r0[axis]);
+        }
+        b[row + 11] += dt / m * d.f0.z;
+        // ω gains M·d_ang, d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy (ψ_k − ψ⁰).
+        let c_psi = d.dist_sq * d.k_bar_xy[1];
+        let m_tau = mk * (d.tau0 + Vector3::new(0.0, 0.0, c_psi * d.psi0));
+        for i in 0..3 {
+            on_xk(a, b, 6 + i, 2, -mk[(i, 2)] * c_psi);
+            b[row + 6 + i] += m_tau[i];
+        }
         for &leg in &stance {
             let fv = layout.force_var[k][leg].expect("stance force");
             let lever = foot_ref_at(layout, input, k, leg) - r_lin;
@@ -293,8 +309,20 @@ pub fn assemble(
     }
 
     // ---- ZMP in the support polygon with slack, eq. (15), (21) ----
-    // zmp_k = r_k,xy − (h / (m g)) Σ f_k,xy   (arm terms zero in the plain MPC)
+    // With m r̈ = Σf + d:  zmp_x = [m g r_x − h Σf_x + (p_ee,z − h) d_x − p_ee,x d_z] / (m g − d_z),
+    // d_x = f⁰_x − k̄_x (r_x − r⁰_x): linear in r and f (all arm terms zero in the plain MPC).
     let h = input.zmp_height_m;
+    let dist = &input.disturbance;
+    let den = m * g - dist.f0.z;
+    let lever = dist.p_ee.z - h;
+    let zr = [
+        (m * g - lever * dist.k_bar_xy[0]) / den,
+        (m * g - lever * dist.k_bar_xy[1]) / den,
+    ];
+    let zc = [
+        (lever * (dist.f0.x + dist.k_bar_xy[0] * dist.r0.x) - dist.p_ee.x * dist.f0.z) / den,
+        (lever * (dist.f0.y + dist.k_bar_xy[1] * dist.r0.y) - dist.p_ee.y * dist.f0.z) / den,
+    ];
     for k in 0..n_y {
         let Some(sv) = layout.slack_var[k] else {
             continue;
@@ -310,28 +338,32 @@ pub fn assemble(
             let pb = foot_ref_at(layout, input, k, lb);
             let d = Vector2::new(pb.x - pa.x, pb.y - pa.y);
             let nrm = Vector2::new(d.y, -d.x) / d.norm().max(1e-6);
-            // n·r_xy − (h/(m g)) n·Σf − n·p_a − ε ≤ −margin
-            let mut rhs = -s.zmp_margin_m;
+            // n·zmp − n·p_a − ε ≤ −margin
+            let mut rhs = -s.zmp_margin_m - (nrm.x * zc[0] + nrm.y * zc[1]);
             match k {
-                0 => rhs -= nrm.x * input.x0.r.x + nrm.y * input.x0.r.y,
+                0 => rhs -= nrm.x * zr[0] * input.x0.r.x + nrm.y * zr[1] * input.x0.r.y,
                 _ => {
                     let xv = layout.state_var[k - 1];
-                    a.push((row, xv + 3, nrm.x));
-                    a.push((row, xv + 4, nrm.y));
+                    a.push((row, xv + 3, nrm.x * zr[0]));
+                    a.push((row, xv + 4, nrm.y * zr[1]));
                 }
             }
             for &leg in &legs {
                 let fv = layout.force_var[k][leg].expect("stance force");
-                a.push((row, fv, -h / (m * g) * nrm.x));
-                a.push((row, fv + 1, -h / (m * g) * nrm.y));
+                a.push((row, fv, -h / den * nrm.x));
+                a.push((row, fv + 1, -h / den * nrm.y));
             }
-            match layout.foot_landing[k][la] {
-                Some(l) => {
-                    let lv = layout.landings[l].var;
-                    a.push((row, lv, -nrm.x));
-                    a.push((row, lv + 1, -nrm.y));
+            // The edge is anchored at its midpoint, so moving either end's foothold moves the
+            // edge by half as much (a consistent first-order model of the polygon).
+            for (leg, p) in [(la, pa), (lb, pb)] {
+                match layout.foot_landing[k][leg] {
+                    Some(l) => {
+                        let lv = layout.landings[l].var;
+                        a.push((row, lv, -0.5 * nrm.x));
+                        a.push((row, lv + 1, -0.5 * nrm.y));
+                    }
+                    None => rhs += 0.5 * (nrm.x * p.x + nrm.y * p.y),
                 }
-                None => rhs += nrm.x * pa.x + nrm.y * pa.y,
             }
             a.push((row, sv, -1.0));
             b[row] = rhs;
@@ -339,6 +371,18 @@ pub fn assemble(
         }
         a.push((row, sv, -1.0));
         row += 1;
+    }
+    // ---- Foothold reachability: |ℓ − ℓ_ref| ≤ bound ----
+    for l in &layout.landings {
+        let r = input.foot_ref[l.stage][l.leg];
+        for (axis, refv) in [(0, r.x), (1, r.y)] {
+            a.push((row, l.var + axis, 1.0));
+            b[row] = refv + s.foothold_max_deviation_m;
+            row += 1;
+            a.push((row, l.var + axis, -1.0));
+            b[row] = -refv + s.foothold_max_deviation_m;
+            row += 1;
+        }
     }
     debug_assert_eq!(row, layout.n_eq + layout.n_ineq);
 

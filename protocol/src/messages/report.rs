@@ -24,6 +24,18 @@ pub struct Telemetry {
     pub zmp_margin_m: Option<f64>,
     /// ZMP (x, y) in the world (walking only).
     pub zmp_xy_m: Option<[f64; 2]>,
+    /// Arm tip force estimate f_ext of eq. (6)–(8), world frame.
+    pub arm_force_world_n: [f64; 3],
+    /// Arm moment τ_ext about the CoM of eq. (8), world frame.
+    pub arm_moment_world_nm: [f64; 3],
+    /// Estimated force along the longitudinal axis of the horizontal frame.
+    pub arm_force_longitudinal_n: f64,
+    /// Estimated moment in the sagittal plane of the horizontal frame (about its y axis).
+    pub arm_moment_sagittal_nm: f64,
+    /// Guidance angles: θ (third link to gravity) and ψ (joint 1).
+    pub guidance_theta_psi_rad: [f64; 2],
+    /// Status of the latest MPC plan ("solved", "almost", "failed", "" without MPC).
+    pub mpc_status: String,
     /// Legs in stance by the schedule (FL, FR, RL, RR).
     pub stance: [bool; 4],
     /// Foot positions (x, y) in the world (FL, FR, RL, RR).
@@ -55,6 +67,8 @@ pub struct AgentReport {
     pub stand_fallback_ticks: u64,
     /// Smallest ZMP margin over ticks with ≥ 3 stance feet.
     pub zmp_margin_min_m: Option<f64>,
+    /// 5th percentile of the ZMP margin over those ticks.
+    pub zmp_margin_p5_m: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
     pub zmp_inside_fraction: Option<f64>,
 }
@@ -74,6 +88,38 @@ pub struct GroundTruth {
     pub base_rpy_rad: [f64; 3],
     /// Trunk linear velocity in the world.
     pub base_lin_vel_m_s: [f64; 3],
+    /// True force the payload applies on this robot's hook, world frame (None without payload).
+    pub hook_force_world_n: Option<[f64; 3]>,
+}
+
+/// Simulator ground truth of the payload and the simulated human, on `pacc/<world>/diag/payload`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PayloadTruth {
+    /// Tick.
+    pub tick: u64,
+    /// Simulated time.
+    pub sim_time_s: f64,
+    /// Payload body position.
+    pub pos_m: [f64; 3],
+    /// Lowest point of the payload.
+    pub bottom_z_m: f64,
+    /// Whether it touches the ground or the terrain.
+    pub touching_ground: bool,
+    /// The human's hand (x, y, z, heading), when a human leads.
+    pub human: Option<[f64; 4]>,
+}
+
+/// What the payload did over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PayloadStats {
+    /// "rigid_bar" or "rope".
+    pub kind: String,
+    /// Lowest point of the payload over the run.
+    pub min_height_m: f64,
+    /// Whether it ever touched the ground or the terrain.
+    pub touched_ground: bool,
+    /// Ticks it spent touching.
+    pub touching_ticks: u64,
 }
 
 /// Per-robot statistics the sim-server gathers from ground truth over a run.
@@ -134,4 +180,8 @@ pub struct SimReport {
     pub bad_messages_unattributed: u64,
     /// Per-robot statistics.
     pub robots: Vec<RobotStats>,
+    /// The payload's statistics (None without payload).
+    pub payload: Option<PayloadStats>,
+    /// On the circuit: whether the leader passed the stairs, turned and crossed the rocks.
+    pub circuit_completed: Option<bool>,
 }

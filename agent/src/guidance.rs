@@ -1,0 +1,123 @@
+//! Follower guidance (paper Sec. III-A, Fig. 3, Sec. IV): the follower's forward velocity from
+//! θ, the third arm link's angle to gravity, and its heading rate from ψ, joint 1's angle, each
+//! in three zones (neutral, first level, second level), smoothed by a second-order low-pass
+//! filter because the zone output is discontinuous.
+
+use pacc_protocol::scenario::GuidanceSpec;
+
+/// Zone output: 0 inside ±l₁, ±v₁ between l₁ and l₂, ±v₂ beyond.
+pub fn zone(x: f64, limits: [f64; 2], levels: [f64; 2]) -> f64 {
+    let a = x.abs();
+    let v = if a < limits[0] {
+        0.0
+    } else if a < limits[1] {
+        levels[0]
+    } else {
+        levels[1]
+    };
+    v * x.signum()
+}
+
+/// Critically damped second-order low-pass filter, x'' = ω²(u − x) − 2ω x'.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LowPass2 {
+    x: f64,
+    v: f64,
+}
+
+impl LowPass2 {
+    /// Advances by `dt` towards `u` with natural frequency `omega` (rad/s); returns the output.
+    pub fn step(&mut self, u: f64, omega: f64, dt: f64) -> f64 {
+        // Semi-implicit Euler: stable for ω·dt < 2.
+        let a = omega * omega * (u - self.x) - 2.0 * omega * self.v;
+        self.v += dt * a;
+        self.x += dt * self.v;
+        self.x
+    }
+
+    /// The current output.
+    pub fn value(&self) -> f64 {
+        self.x
+    }
+}
+
+/// The follower's guidance state.
+#[derive(Debug, Clone)]
+pub struct Guidance {
+    spec: GuidanceSpec,
+    theta_shift_rad: f64,
+    vx: LowPass2,
+    yaw_rate: LowPass2,
+    last_t: Option<f64>,
+}
+
+impl Guidance {
+    /// Guidance with the paper's zones; `rope` selects the 10° θ shift when the spec leaves it open.
+    pub fn new(spec: GuidanceSpec, rope: bool) -> Self {
+        let shift = spec
+            .theta_shift_deg
+            .unwrap_or(if rope { 10.0 } else { 0.0 });
+        Self {
+            spec,
+            theta_shift_rad: shift.to_radians(),
+            vx: LowPass2::default(),
+            yaw_rate: LowPass2::default(),
+            last_t: None,
+        }
+    }
+
+    /// The velocity command (vx, 0, ψ̇) at time `t` from the arm angles θ and ψ.
+    pub fn command(&mut self, t: f64, theta: f64, psi: f64) -> [f64; 3] {
+        let dt = self.last_t.map_or(0.0, |l| (t - l).max(0.0));
+        self.last_t = Some(t);
+        let s = &self.spec;
+        let th = [s.theta_deg[0].to_radians(), s.theta_deg[1].to_radians()];
+        let ps = [s.psi_deg[0].to_radians(), s.psi_deg[1].to_radians()];
+        let v = zone(theta - self.theta_shift_rad, th, s.velocity_m_s);
+        let w = zone(psi, ps, s.yaw_rate_rad_s);
+        let omega = std::f64::consts::TAU * s.filter_hz;
+        [
+            self.vx.step(v, omega, dt),
+            0.0,
+            self.yaw_rate.step(w, omega, dt),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zones_follow_fig_3() {
+        let d = f64::to_radians;
+        let (l, v) = ([d(10.0), d(25.0)], [0.1, 0.2]);
+        assert_eq!(zone(d(5.0), l, v), 0.0);
+        assert_eq!(zone(d(-9.9), l, v), 0.0);
+        assert_eq!(zone(d(12.0), l, v), 0.1);
+        assert_eq!(zone(d(-12.0), l, v), -0.1);
+        assert_eq!(zone(d(30.0), l, v), 0.2);
+    }
+
+    #[test]
+    fn filter_settles_without_overshoot_and_rope_shifts_theta() {
+        let mut g = Guidance::new(GuidanceSpec::default(), false);
+        let mut max = 0.0f64;
+        let mut out = [0.0; 3];
+        for k in 0..5000 {
+            out = g.command(k as f64 * 0.002, 30f64.to_radians(), 15f64.to_radians());
+            max = max.max(out[0]);
+        }
+        assert!(
+            (out[0] - 0.2).abs() < 1e-3 && (out[2] - 0.3).abs() < 1e-3,
+            "{out:?}"
+        );
+        assert!(max <= 0.2 + 1e-9, "overshoot {max}");
+        // Rope: θ = 15° is inside the shifted neutral zone (10°..20° → 0..10° after the shift).
+        let mut r = Guidance::new(GuidanceSpec::default(), true);
+        for k in 0..5000 {
+            out = r.command(k as f64 * 0.002, 15f64.to_radians(), 0.0);
+        }
+        assert!(out[0].abs() < 1e-6, "{out:?}");
+    }
+}

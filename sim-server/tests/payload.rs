@@ -1,0 +1,60 @@
+//! Payload physics of the sim-server: the rigid bar hangs from both hooks and the hook-force
+//! ground truth (what `diag` publishes) carries its weight with the right sign; the rope
+//! payload hangs below the hooks without touching the ground.
+
+use pacc_protocol::scenario::Scenario;
+use pacc_sim::world::World;
+
+fn stand_for(world: &mut World, scenario: &Scenario, seconds: f64) {
+    let home = scenario.robot.home_q_rad;
+    let ticks = (seconds / scenario.control_dt_s) as u64;
+    for tick in 0..ticks {
+        for i in 0..scenario.robots.len() {
+            let f = world.sensor_frame(i, tick);
+            let tau: Vec<f64> = (0..12)
+                .map(|j| {
+                    150.0 * (home[j % 3] - f.leg_q_rad[j]) - 4.0 * f.leg_dq_rad_s[j]
+                        + if j % 3 == 2 { 12.0 } else { 0.0 }
+                })
+                .collect();
+            world.set_torques(i, &tau);
+        }
+        world.step_tick();
+    }
+}
+
+fn pair(payload: &str) -> Scenario {
+    Scenario::from_toml(&format!(
+        "name = \"p\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = -1.6 }}\n[payload]\n{payload}\n"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn rigid_bar_weight_shows_in_the_hook_forces() {
+    let s = pair("kind = \"rigid_bar\"\nmass_kg = 7.0");
+    let mut w = World::new(&s).unwrap();
+    stand_for(&mut w, &s, 2.0);
+    let f = w.hook_forces();
+    assert_eq!(f.len(), 2);
+    let fz: f64 = f.iter().map(|(_, f)| f[2]).sum();
+    let fx: f64 = f.iter().map(|(_, f)| f[0]).sum();
+    // The bar pulls each hook down with about half its weight.
+    assert!((fz + 7.0 * 9.81).abs() < 3.0, "Σ fz = {fz}: {f:?}");
+    // The bar still swings a little on the pendulum links (joint 3 is barely damped).
+    assert!(fx.abs() < 8.0, "Σ fx = {fx}");
+    for (_, fi) in &f {
+        assert!((fi[2] + 3.5 * 9.81).abs() < 8.0, "{f:?}");
+    }
+    let p = w.payload_state().unwrap();
+    assert!(!p.touching_ground && p.bottom_z_m > 0.1, "{p:?}");
+}
+
+#[test]
+fn rope_payload_hangs_clear_of_the_ground() {
+    let s = pair("kind = \"rope\"\nmass_kg = 2.0\nrope_length_m = 0.3");
+    let mut w = World::new(&s).unwrap();
+    stand_for(&mut w, &s, 2.0);
+    let p = w.payload_state().unwrap();
+    assert!(!p.touching_ground && p.bottom_z_m > 0.05, "{p:?}");
+}
