@@ -113,7 +113,8 @@ fn main() -> Result<()> {
         .declare_token(keys.alive_agent(id))
         .wait()
         .map_err(z)?;
-    tracing::info!(robot = %id, role = ?agent.role(), "agent up on {sensors_key}");
+    // The complete list of what this process reads: its own robot's keys only.
+    tracing::info!(robot = %id, role = ?agent.role(), "agent up; subscriptions: {sensors_key} {cmd_vel_key}");
 
     // The MPC runs in its own thread; the control loop hands it requests and installs plans.
     let (req_tx, req_rx) = mpsc::channel::<MpcRequest>();

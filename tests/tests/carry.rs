@@ -1,0 +1,210 @@
+//! Collaborative carrying on flat ground (issue 3/4), closed loop in MuJoCo with every agent a
+//! separate process over Zenoh, lockstep.
+//!
+//! Proves, for the paper's three experiments on flat ground: nobody falls, each robot keeps its
+//! ZMP inside the support polygon on ≥ 99 % of ticks, the payload stays off the ground (rope:
+//! ≥ 5 cm above it), the follower keeps up using only its own arm; on the rigid bar the leader's
+//! mean longitudinal force is negative and the follower's positive (Sec. IV-A), and the tip-force
+//! estimate of eq. (6)–(8) matches the simulator's true hook force (error bounds below); and the
+//! follower's agent subscribes to no key but its own robot's.
+
+use pacc_tests::{log, out_dir, pacc_run, robots, workspace};
+use serde_json::Value;
+use std::path::Path;
+use std::sync::Mutex;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn run(scenario: &str, name: &str) -> (Value, std::path::PathBuf) {
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir(name);
+    let r = pacc_run(
+        &workspace().join("deploy/scenarios").join(scenario),
+        &out,
+        &[],
+    )
+    .expect("pacc run");
+    assert_eq!(
+        r.code,
+        Some(0),
+        "{scenario} failed: {}\nsim log:\n{}",
+        r.stderr,
+        log(&out, "sim")
+    );
+    let m = r.metrics.expect("metrics");
+    assert_eq!(m["completed"], true);
+    (m, out)
+}
+
+fn f(r: &Value, key: &str) -> f64 {
+    r[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {r}"))
+}
+
+fn assert_carried(m: &Value, min_payload_height: f64) {
+    for r in robots(m).unwrap() {
+        assert_eq!(r["fell"], false, "robot {} fell: {r}", r["id"]);
+        assert!(f(&r, "min_base_height_m") > 0.25, "{r}");
+        assert!(
+            f(&r, "max_abs_roll_rad") < 0.3 && f(&r, "max_abs_pitch_rad") < 0.3,
+            "{r}"
+        );
+        assert!(
+            f(&r, "zmp_inside_fraction") >= 0.99,
+            "robot {} ZMP inside {}",
+            r["id"],
+            f(&r, "zmp_inside_fraction")
+        );
+        assert_eq!(r["missed_ticks"], 0, "{r}");
+        assert_eq!(r["mpc_failures"], 0, "{r}");
+    }
+    let p = &m["payload"];
+    assert_eq!(
+        p["touched_ground"], false,
+        "payload touched the ground: {p}"
+    );
+    assert!(
+        f(p, "min_height_m") >= min_payload_height,
+        "payload down to {} m",
+        f(p, "min_height_m")
+    );
+}
+
+/// Estimated vs true hook force (world frame) at the ticks both were recorded, split into the
+/// quasi-static start (t < 0.5 s, standing) and the rest (walking): (median, p95) errors in N.
+fn force_errors(out: &Path, robot: u16) -> [(f64, f64); 2] {
+    let read = |name: &str| -> Vec<std::collections::HashMap<String, String>> {
+        let text =
+            std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        lines
+            .map(|l| {
+                header
+                    .iter()
+                    .cloned()
+                    .zip(l.split(',').map(String::from))
+                    .collect()
+            })
+            .collect()
+    };
+    let tel = read(&format!("robot-{robot}-telemetry.csv"));
+    let gt: std::collections::HashMap<String, std::collections::HashMap<String, String>> =
+        read(&format!("robot-{robot}-ground-truth.csv"))
+            .into_iter()
+            .map(|r| (r["tick"].clone(), r))
+            .collect();
+    let mut errs = [Vec::new(), Vec::new()];
+    for t in &tel {
+        let Some(g) = gt.get(&t["tick"]) else {
+            continue;
+        };
+        if g["hook_fx_n"].is_empty() {
+            continue;
+        }
+        let e: f64 = ["x", "y", "z"]
+            .iter()
+            .map(|a| {
+                let d = t[&format!("arm_f{a}_n")].parse::<f64>().unwrap()
+                    - g[&format!("hook_f{a}_n")].parse::<f64>().unwrap();
+                d * d
+            })
+            .sum::<f64>()
+            .sqrt();
+        let walking = t["sim_time_s"].parse::<f64>().unwrap() >= 0.5;
+        errs[usize::from(walking)].push(e);
+    }
+    errs.map(|mut v| {
+        assert!(v.len() > 10, "too few matched samples");
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[(v.len() as f64 * 0.95) as usize])
+    })
+}
+
+#[test]
+fn rr_rigid_bar_on_flat_ground() {
+    let (m, out) = run("rr-rigid-flat.toml", "carry-rr-rigid");
+    assert_carried(&m, 0.05);
+    let rs = robots(&m).unwrap();
+    let (leader, follower) = (&rs[0], &rs[1]);
+    assert_eq!(leader["role"], "leader");
+    assert!(
+        f(leader, "fx_mean_n") < 0.0,
+        "leader mean force {}",
+        f(leader, "fx_mean_n")
+    );
+    assert!(
+        f(follower, "fx_mean_n") > 0.0,
+        "follower mean force {}",
+        f(follower, "fx_mean_n")
+    );
+    // The leader walks 2.5 m; the follower keeps up through its arm alone.
+    assert!(
+        f(leader, "distance_m") > 2.0 && f(follower, "distance_m") > 2.0,
+        "{leader}\n{follower}"
+    );
+    assert_follower_reads_only_its_own_keys(&out);
+    for id in [0, 1] {
+        let [(sm, sp), (wm, wp)] = force_errors(&out, id);
+        assert!(
+            sm < 1.0 && sp < 1.5,
+            "robot {id} quasi-static estimate error median {sm} p95 {sp} N"
+        );
+        assert!(
+            wm < 1.5 && wp < 3.0,
+            "robot {id} walking estimate error median {wm} p95 {wp} N"
+        );
+    }
+}
+
+#[test]
+fn rr_rope_on_flat_ground_keeps_the_payload_up() {
+    let (m, _) = run("rr-rope-flat.toml", "carry-rr-rope");
+    assert_carried(&m, 0.05);
+    let rs = robots(&m).unwrap();
+    assert!(
+        f(&rs[1], "distance_m") > 2.0,
+        "follower did not follow: {}",
+        rs[1]
+    );
+}
+
+#[test]
+fn hr_rigid_bar_on_flat_ground() {
+    let (m, out) = run("hr-rigid-flat.toml", "carry-hr-rigid");
+    assert_carried(&m, 0.05);
+    let r = &robots(&m).unwrap()[0];
+    assert_eq!(r["role"], "follower");
+    // The human walks 2.5 m; the robot follows through its arm alone, pulled (positive force).
+    assert!(f(r, "distance_m") > 2.0, "{r}");
+    assert!(f(r, "fx_mean_n") > 0.0, "{r}");
+    let [(sm, _), (wm, wp)] = force_errors(&out, 0);
+    assert!(
+        sm < 1.0 && wm < 1.5 && wp < 3.0,
+        "estimate errors {sm} {wm} {wp}"
+    );
+}
+
+/// The follower's agent logs the complete list of keys it subscribes to: all must be its own.
+fn assert_follower_reads_only_its_own_keys(out: &Path) {
+    let text = log(out, "agent-1");
+    let line = text
+        .lines()
+        .find(|l| l.contains("subscriptions:"))
+        .expect("subscription line in agent-1 log");
+    let keys: Vec<&str> = line
+        .split("subscriptions:")
+        .nth(1)
+        .unwrap()
+        .split_whitespace()
+        .filter(|k| k.starts_with("pacc/"))
+        .collect();
+    assert_eq!(keys.len(), 2, "{line}");
+    for k in &keys {
+        assert!(
+            k.contains("/robot/1/"),
+            "follower subscribes to {k}, not one of its own keys"
+        );
+    }
+}
