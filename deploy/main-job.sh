@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# The main job: the paper's experiment in simulation, results written to disk.
-# Until the carrying experiments land (issue 3/4) this is the two-robot stand scenario.
+# The main job: the paper's robot-robot carrying of a 7 kg rigid bar (Sec. IV-A) in simulation,
+# results written to disk. It runs the flat-ground version (rr-rigid-flat): the two-stage circuit
+# (deploy/scenarios/rr-rigid.toml) does not complete yet, see README "Status".
 #   deploy/main-job.sh [OUT_DIR]        (default: out/main)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/main}
 deploy/install-mujoco.sh
 cargo build --release --workspace --bins --locked
-target/release/pacc run deploy/scenarios/stand.toml --out "$out"
-echo "results: $out/metrics.json, logs in $out/logs/"
+target/release/pacc run deploy/scenarios/rr-rigid-flat.toml --out "$out"
+echo "results: $out/metrics.json, time series $out/robot-*-telemetry.csv, $out/robot-*-ground-truth.csv, $out/payload.csv, logs in $out/logs/"
