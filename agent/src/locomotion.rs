@@ -153,11 +153,9 @@ impl Locomotion {
 
     fn ground_z(&self, est: &Estimate, stance: &[bool; 4]) -> f64 {
         let (mut s, mut n) = (0.0, 0.0);
-        for leg in 0..4 {
-            if stance[leg] {
-                s += est.feet_w[leg].z;
-                n += 1.0;
-            }
+        for (foot, _) in est.feet_w.iter().zip(stance).filter(|(_, st)| **st) {
+            s += foot.z;
+            n += 1.0;
         }
         if n > 0.0 {
             s / n - self.model.foot_radius_m

@@ -408,7 +408,6 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         }
     }
     bar.finish_and_clear();
-    drop(handle);
     recorder.flush();
     if recorder.write_errors > 0 {
         tracing::warn!(

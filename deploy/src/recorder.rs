@@ -56,11 +56,10 @@ impl Recorder {
         what: &str,
         header: &str,
     ) -> Option<&'a mut BufWriter<File>> {
-        if !map.contains_key(&id) {
-            let mut f =
-                BufWriter::new(File::create(dir.join(format!("robot-{id}-{what}.csv"))).ok()?);
+        if let std::collections::btree_map::Entry::Vacant(e) = map.entry(id) {
+            let mut f = BufWriter::new(File::create(dir.join(format!("robot-{id}-{what}.csv"))).ok()?);
             writeln!(f, "{header}").ok()?;
-            map.insert(id, f);
+            e.insert(f);
         }
         map.get_mut(&id)
     }
@@ -68,7 +67,7 @@ impl Recorder {
     /// Records one telemetry message.
     pub fn telemetry(&mut self, t: &Telemetry) {
         let zmp = t.zmp_xy_m;
-        let s = t.stance.map(|b| u8::from(b));
+        let s = t.stance.map(u8::from);
         let feet: Vec<String> = t
             .feet_xy_m
             .iter()

@@ -128,7 +128,7 @@ impl World {
 
     fn build(xml: &str, scenario: &Scenario, fit: Option<&Fit>) -> Result<Self, BuildError> {
         let model = Arc::new(
-            MjModel::from_xml_string(&xml).map_err(|e| BuildError::Compile(e.to_string()))?,
+            MjModel::from_xml_string(xml).map_err(|e| BuildError::Compile(e.to_string()))?,
         );
         let mut robots = Vec::new();
         for spec in &scenario.robots {
