@@ -1081,3 +1081,30 @@ fn velocity_window_validation_and_coverage() {
     assert!(v.covers(149));
     assert!(!v.covers(150));
 }
+
+#[test]
+fn payload_truth_round_trips_and_refuses_bad_input() {
+    use pacc_protocol::messages::report::PayloadTruth;
+    let p = PayloadTruth {
+        tick: 4200,
+        sim_time_s: 8.4,
+        pos_m: [1.0, -0.2, 0.21],
+        bottom_z_m: 0.19,
+        touching_ground: false,
+        human: Some([2.0, 0.0, 0.3, 0.1]),
+    };
+    let bytes = encode(&p);
+    assert_eq!(decode::<PayloadTruth>(&bytes), Ok(p));
+    for n in 0..bytes.len() {
+        assert!(
+            decode::<PayloadTruth>(&bytes[..n]).is_err(),
+            "prefix {n} accepted"
+        );
+    }
+    let mut extra = bytes.clone();
+    extra.push(0);
+    assert_eq!(
+        decode::<PayloadTruth>(&extra),
+        Err(DecodeError::TrailingBytes(1))
+    );
+}
