@@ -57,7 +57,8 @@ impl Recorder {
         header: &str,
     ) -> Option<&'a mut BufWriter<File>> {
         if let std::collections::btree_map::Entry::Vacant(e) = map.entry(id) {
-            let mut f = BufWriter::new(File::create(dir.join(format!("robot-{id}-{what}.csv"))).ok()?);
+            let mut f =
+                BufWriter::new(File::create(dir.join(format!("robot-{id}-{what}.csv"))).ok()?);
             writeln!(f, "{header}").ok()?;
             e.insert(f);
         }

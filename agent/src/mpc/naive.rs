@@ -1,0 +1,763 @@
+//! The NAIVE formulation of the same MPC problem, for comparison with the tuned one of
+//! [`super::problem`] (benchmark `agent/benches/mpc.rs`, dump `pacc-qp-dump --naive`). Not
+//! used by the agent.
+//!
+//! Built from the same [`MpcInput`], with the same SRBD linearization, constraints and weights,
+//! but with nothing eliminated and ONE sparsity pattern for every contact mode:
+//! - per stage k the inputs u_k = [f_k (12 GRFs), v_k (12 foot velocities)] and the full next
+//!   state x_{k+1} = [Θ, r, ω^B, ṙ, p_1..p_4] (12 base + 12 foot positions), plus one ZMP slack
+//!   ε_k: 49 variables per stage;
+//! - eq. (10) p_{k+1} = p_k + dt (1 − δ_{k,i}) v_{k,i} for every foot;
+//! - contact enters only through values and bounds: a swing foot's force is held at 0 by
+//!   f_z ≤ δ f_max and the pyramid, a stance foot's velocity by |v| ≤ 0;
+//! - the foot positions enter the torque rows through the linearization around `foot_ref`:
+//!   (p − r) × f ≈ (p̄ − r̄) × f − (r − r̄) × F̄ + (p − p̄) × f̄;
+//! - the arm disturbance of [`MpcInput::disturbance`] (zero in the plain MPC) enters the ṙ and
+//!   ω rows and the ZMP rows exactly as in problem.rs;
+//! - the foothold box |p − p_ref| ≤ `foothold_max_deviation_m` (x, y): four rows per leg and
+//!   stage on p_{k+1}, active where k+1 is the landing stage;
+//! - four ZMP rows per stage, one per edge of the CCW polygon FL → RL → RR → FR, the row of
+//!   edge j starting at leg CCW_LEGS[j]. With three stance feet the row that starts at the swing
+//!   foot is inactive and the row that ends at it becomes the diagonal of the support triangle;
+//!   with fewer than three (or ZMP disabled) all four are inactive (large right-hand side,
+//!   same entries).
+//!
+//! Where it differs from the tuned QP by modelling (not by accident): a foot touching down at
+//! stage 0 sits at its measured position here (p₀ is data) while the tuned QP gives it a
+//! foothold variable; swing-foot velocities carry a small cost (1e-4) and a loose bound; the
+//! foothold z is a variable weighted like x, y instead of fixed.
+//!
+//! The module also holds the small helpers the benchmark and the dump share: a synthetic
+//! standing [`Estimate`] and the JSON writer of one QP.
+
+use super::problem::{euler_rate_matrix, Layout, QpData, CCW_LEGS};
+use super::solver::{diagonal_csc, triplets_to_csc};
+use super::{MpcInput, MpcModel, MpcSettings, MpcStatus};
+use crate::estimator::Estimate;
+use crate::geometry::{rot_x, rot_y, rot_z, GRAVITY_M_S2};
+use crate::kinematics::LegKinematics;
+use crate::model::BodyModel;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{Matrix3, Vector2, Vector3};
+use pacc_protocol::robot::RobotDescription;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// Weight on each foot-velocity component.
+pub const FOOT_VELOCITY_WEIGHT: f64 = 1e-4;
+/// Bound on each swing-foot velocity component (loose: never active in a crawl).
+pub const SWING_VELOCITY_BOUND_M_S: f64 = 50.0;
+/// Right-hand side of an inactive ZMP row.
+pub const INACTIVE_ROW_RHS: f64 = 1e3;
+
+/// Variable and row layout of the naive QP (the same for every contact pattern).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NaiveLayout {
+    /// Horizon.
+    pub n_y: usize,
+}
+
+impl NaiveLayout {
+    /// Variables per stage: 12 forces, 12 foot velocities, 12 base states, 12 foot positions, 1 slack.
+    pub const STAGE_VARS: usize = 49;
+    /// Equality rows per stage: 12 base dynamics, 12 foot dynamics.
+    pub const STAGE_EQ: usize = 24;
+    /// Inequality rows per stage: 4 × 6 friction/force bounds, 12 × 2 velocity bounds, 4 ZMP,
+    /// 1 slack ≥ 0, 4 × 4 foothold box.
+    pub const STAGE_INEQ: usize = 69;
+
+    /// The layout of a horizon of `n_y` stages.
+    pub fn new(n_y: usize) -> Self {
+        Self { n_y }
+    }
+    /// Number of variables n.
+    pub fn n_vars(&self) -> usize {
+        Self::STAGE_VARS * self.n_y
+    }
+    /// Number of equality rows (first in A).
+    pub fn n_eq(&self) -> usize {
+        Self::STAGE_EQ * self.n_y
+    }
+    /// Number of inequality rows.
+    pub fn n_ineq(&self) -> usize {
+        Self::STAGE_INEQ * self.n_y
+    }
+    /// First variable of f_{k,leg} (3 values).
+    pub fn force(&self, k: usize, leg: usize) -> usize {
+        Self::STAGE_VARS * k + 3 * leg
+    }
+    /// First variable of v_{k,leg} (3 values).
+    pub fn velocity(&self, k: usize, leg: usize) -> usize {
+        Self::STAGE_VARS * k + 12 + 3 * leg
+    }
+    /// First variable of the base state x_{k+1} (12 values).
+    pub fn state(&self, k: usize) -> usize {
+        Self::STAGE_VARS * k + 24
+    }
+    /// First variable of the foot position p_{k+1,leg} (3 values).
+    pub fn foot(&self, k: usize, leg: usize) -> usize {
+        Self::STAGE_VARS * k + 36 + 3 * leg
+    }
+    /// ZMP slack ε_k.
+    pub fn slack(&self, k: usize) -> usize {
+        Self::STAGE_VARS * k + 48
+    }
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Whether `leg` touches down at stage `k` (in contact at k, not before).
+fn lands(input: &MpcInput, k: usize, leg: usize) -> bool {
+    let prev = if k == 0 {
+        input.stance_now[leg]
+    } else {
+        input.contacts[k - 1][leg]
+    };
+    input.contacts[k][leg] && !prev
+}
+
+/// Fills `out` with the naive QP of `input` (same conventions as [`super::problem::assemble`]:
+/// A z + s = b, zero cone for the first `n_eq` rows, nonnegative cone for the rest, P diagonal).
+pub fn assemble_naive(
+    layout: &NaiveLayout,
+    input: &MpcInput,
+    model: &MpcModel,
+    s: &MpcSettings,
+    out: &mut QpData,
+) {
+    let n_y = layout.n_y;
+    assert_eq!(input.contacts.len(), n_y, "horizon of the input");
+    let dt = s.dt_s;
+    let m = model.mass_kg;
+    let g = GRAVITY_M_S2;
+    out.a.clear();
+    out.b.clear();
+    out.b.resize(layout.n_eq() + layout.n_ineq(), 0.0);
+    out.p_diag.clear();
+    out.p_diag.resize(layout.n_vars(), 0.0);
+    out.q.clear();
+    out.q.resize(layout.n_vars(), 0.0);
+    let a = &mut out.a;
+    let b = &mut out.b;
+    let i_inv = model
+        .inertia_b
+        .try_inverse()
+        .unwrap_or_else(Matrix3::identity);
+    let w_eta = euler_rate_matrix(&input.x0.theta);
+    let (roll0, pitch0) = (input.x0.theta.x, input.x0.theta.y);
+    let x0 = input.x0.to_array();
+
+    // ---- Dynamics: base rows as in problem.rs, then the foot rows of eq. (10) ----
+    for k in 0..n_y {
+        let row = NaiveLayout::STAGE_EQ * k;
+        let c = input.contacts[k];
+        let xk1 = layout.state(k);
+        let xk = if k == 0 {
+            None
+        } else {
+            Some(layout.state(k - 1))
+        };
+        for i in 0..12 {
+            a.push((row + i, xk1 + i, 1.0));
+        }
+        let on_xk =
+            |a: &mut Vec<(usize, usize, f64)>, b: &mut Vec<f64>, r: usize, col: usize, v: f64| {
+                match xk {
+                    Some(xk) => a.push((row + r, xk + col, -v)),
+                    None => b[row + r] += v * x0[col],
+                }
+            };
+        for i in 0..12 {
+            on_xk(a, b, i, i, 1.0);
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                on_xk(a, b, i, 6 + j, dt * w_eta[(i, j)]);
+            }
+            on_xk(a, b, 3 + i, 9 + i, dt);
+        }
+        let n_stance = c.iter().filter(|s| **s).count();
+        let f_nom = Vector3::new(0.0, 0.0, m * g / n_stance.max(1) as f64);
+        let f_total = if n_stance == 0 {
+            Vector3::zeros()
+        } else {
+            Vector3::new(0.0, 0.0, m * g)
+        };
+        let rot = rot_z(input.lin_yaw[k]) * rot_y(pitch0) * rot_x(roll0);
+        let mk = dt * i_inv * rot.transpose();
+        let r_lin = input.lin_r[k];
+        let ms_f = mk * skew(&f_total);
+        for i in 0..3 {
+            for j in 0..3 {
+                on_xk(a, b, 6 + i, 3 + j, ms_f[(i, j)]);
+            }
+        }
+        let c_r = -(ms_f * r_lin);
+        for i in 0..3 {
+            b[row + 6 + i] += c_r[i];
+        }
+        b[row + 11] -= dt * g;
+        // Arm disturbance as in problem.rs, eq. (12)/(13): ṙ gains dt·d_lin/m with
+        // d_lin,xy = f⁰ − k̄ (r_k − r⁰); ω gains M·d_ang, d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy (ψ_k − ψ⁰).
+        let dist = &input.disturbance;
+        for axis in 0..2 {
+            on_xk(a, b, 9 + axis, 3 + axis, -dt * dist.k_bar_xy[axis] / m);
+            b[row + 9 + axis] += dt / m * (dist.f0[axis] + dist.k_bar_xy[axis] * dist.r0[axis]);
+        }
+        b[row + 11] += dt / m * dist.f0.z;
+        let c_psi = dist.dist_sq * dist.k_bar_xy[1];
+        let m_tau = mk * (dist.tau0 + Vector3::new(0.0, 0.0, c_psi * dist.psi0));
+        for i in 0..3 {
+            on_xk(a, b, 6 + i, 2, -mk[(i, 2)] * c_psi);
+            b[row + 6 + i] += m_tau[i];
+        }
+        for (leg, &stance) in c.iter().enumerate() {
+            let fv = layout.force(k, leg);
+            let p_ref = input.foot_ref[k][leg];
+            let mt = mk * skew(&(p_ref - r_lin));
+            for i in 0..3 {
+                for j in 0..3 {
+                    a.push((row + 6 + i, fv + j, -mt[(i, j)]));
+                }
+                a.push((row + 9 + i, fv + i, -dt / m));
+            }
+            // (p_k − p̄) × f̄ = −S(f̄)(p_k − p̄): +M S(f̄) on p_k in the row form; f̄ is vertical,
+            // so only p_x, p_y enter. p₀ is data.
+            let f_bar = if stance { f_nom } else { Vector3::zeros() };
+            let msf = mk * skew(&f_bar);
+            for i in 0..3 {
+                for j in 0..2 {
+                    match xk {
+                        Some(_) => a.push((row + 6 + i, layout.foot(k - 1, leg) + j, msf[(i, j)])),
+                        None => b[row + 6 + i] -= msf[(i, j)] * input.feet_now[leg][j],
+                    }
+                }
+                b[row + 6 + i] += msf[(i, 0)] * p_ref.x + msf[(i, 1)] * p_ref.y;
+            }
+        }
+        // p_{k+1} − p_k − dt (1 − δ) v_k = 0
+        let vel_coef = |leg: usize| if c[leg] { 0.0 } else { dt };
+        for leg in 0..4 {
+            for j in 0..3 {
+                let r = row + 12 + 3 * leg + j;
+                a.push((r, layout.foot(k, leg) + j, 1.0));
+                match k {
+                    0 => b[r] += input.feet_now[leg][j],
+                    _ => a.push((r, layout.foot(k - 1, leg) + j, -1.0)),
+                }
+                a.push((r, layout.velocity(k, leg) + j, -vel_coef(leg)));
+            }
+        }
+    }
+
+    // ---- Friction pyramid, force bounds, velocity bounds, ZMP ----
+    let f_max = s.f_max_fraction_of_weight * m * g;
+    let mu = model.mu;
+    let h = input.zmp_height_m;
+    // ZMP with the arm terms as in problem.rs: zmp = zr ∘ r_xy − (h / den) Σf_xy + zc.
+    let dist = &input.disturbance;
+    let den = m * g - dist.f0.z;
+    let arm_lever = dist.p_ee.z - h;
+    let zr = [
+        (m * g - arm_lever * dist.k_bar_xy[0]) / den,
+        (m * g - arm_lever * dist.k_bar_xy[1]) / den,
+    ];
+    let zc = [
+        (arm_lever * (dist.f0.x + dist.k_bar_xy[0] * dist.r0.x) - dist.p_ee.x * dist.f0.z) / den,
+        (arm_lever * (dist.f0.y + dist.k_bar_xy[1] * dist.r0.y) - dist.p_ee.y * dist.f0.z) / den,
+    ];
+    let mut row = layout.n_eq();
+    for k in 0..n_y {
+        let c = input.contacts[k];
+        for (leg, &stance) in c.iter().enumerate() {
+            let fv = layout.force(k, leg);
+            for (axis, sign) in [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)] {
+                a.push((row, fv + axis, sign));
+                a.push((row, fv + 2, -mu));
+                row += 1;
+            }
+            a.push((row, fv + 2, -1.0));
+            row += 1;
+            a.push((row, fv + 2, 1.0));
+            b[row] = if stance { f_max } else { 0.0 };
+            row += 1;
+        }
+        for (leg, &stance) in c.iter().enumerate() {
+            let bound = if stance {
+                0.0
+            } else {
+                SWING_VELOCITY_BOUND_M_S
+            };
+            for j in 0..3 {
+                for sign in [1.0, -1.0] {
+                    a.push((row, layout.velocity(k, leg) + j, sign));
+                    b[row] = bound;
+                    row += 1;
+                }
+            }
+        }
+        let stance_ccw: Vec<usize> = CCW_LEGS.iter().copied().filter(|l| c[*l]).collect();
+        let stage_active = s.zmp_enabled && stance_ccw.len() >= 3;
+        for e in 0..4 {
+            let la = CCW_LEGS[e];
+            let active = stage_active && c[la];
+            let lb = if active {
+                let pos = stance_ccw
+                    .iter()
+                    .position(|l| *l == la)
+                    .expect("stance leg");
+                stance_ccw[(pos + 1) % stance_ccw.len()]
+            } else {
+                CCW_LEGS[(e + 1) % 4]
+            };
+            let (pa, pb) = (input.foot_ref[k][la], input.foot_ref[k][lb]);
+            let d = Vector2::new(pb.x - pa.x, pb.y - pa.y);
+            let nrm = Vector2::new(d.y, -d.x) / d.norm().max(1e-6);
+            // n·zmp − n·p_a − ε ≤ −margin
+            let mut rhs = if active {
+                -s.zmp_margin_m
+            } else {
+                INACTIVE_ROW_RHS
+            };
+            rhs -= nrm.x * zc[0] + nrm.y * zc[1];
+            match k {
+                0 => rhs -= nrm.x * zr[0] * input.x0.r.x + nrm.y * zr[1] * input.x0.r.y,
+                _ => {
+                    let xv = layout.state(k - 1);
+                    a.push((row, xv + 3, nrm.x * zr[0]));
+                    a.push((row, xv + 4, nrm.y * zr[1]));
+                }
+            }
+            for leg in 0..4 {
+                let fv = layout.force(k, leg);
+                a.push((row, fv, -h / den * nrm.x));
+                a.push((row, fv + 1, -h / den * nrm.y));
+            }
+            // Edge anchored at its midpoint, as in the tuned QP: −½n on both end feet. Every
+            // foot gets an entry (zero off the edge) so that the sparsity stays fixed.
+            for leg in 0..4 {
+                let w = if leg == la || leg == lb { 0.5 } else { 0.0 };
+                let w = if la == lb { 2.0 * w } else { w };
+                match k {
+                    0 => rhs += w * (nrm.x * input.feet_now[leg].x + nrm.y * input.feet_now[leg].y),
+                    _ => {
+                        let pv = layout.foot(k - 1, leg);
+                        a.push((row, pv, -w * nrm.x));
+                        a.push((row, pv + 1, -w * nrm.y));
+                    }
+                }
+            }
+            a.push((row, layout.slack(k), -1.0));
+            b[row] = rhs;
+            row += 1;
+        }
+        a.push((row, layout.slack(k), -1.0));
+        row += 1;
+        // Foothold reachability |p − p_ref| ≤ bound (x, y) on p_{k+1}, active where stage k+1
+        // is the foot's landing stage.
+        for leg in 0..4 {
+            let landing = k + 1 < n_y && lands(input, k + 1, leg);
+            let r = input.foot_ref[(k + 1).min(n_y - 1)][leg];
+            let bound = if landing {
+                s.foothold_max_deviation_m
+            } else {
+                INACTIVE_ROW_RHS
+            };
+            for axis in 0..2 {
+                for sign in [1.0, -1.0] {
+                    a.push((row, layout.foot(k, leg) + axis, sign));
+                    b[row] = sign * r[axis] + bound;
+                    row += 1;
+                }
+            }
+        }
+    }
+    debug_assert_eq!(row, layout.n_eq() + layout.n_ineq());
+
+    // ---- Cost: states, forces, foot velocities, footholds, slack ----
+    let w: [f64; 12] = [
+        s.w_theta[0],
+        s.w_theta[1],
+        s.w_theta[2],
+        s.w_pos[0],
+        s.w_pos[1],
+        s.w_pos[2],
+        s.w_omega[0],
+        s.w_omega[1],
+        s.w_omega[2],
+        s.w_vel[0],
+        s.w_vel[1],
+        s.w_vel[2],
+    ];
+    for k in 0..n_y {
+        let xv = layout.state(k);
+        let xr = input.x_ref[k].to_array();
+        for i in 0..12 {
+            out.p_diag[xv + i] = 2.0 * w[i];
+            out.q[xv + i] = -2.0 * w[i] * xr[i];
+        }
+        for leg in 0..4 {
+            for j in 0..3 {
+                out.p_diag[layout.force(k, leg) + j] = 2.0 * s.w_force;
+                out.p_diag[layout.velocity(k, leg) + j] = 2.0 * FOOT_VELOCITY_WEIGHT;
+            }
+        }
+        out.p_diag[layout.slack(k)] = 2.0 * s.w_slack_quadratic;
+        out.q[layout.slack(k)] = s.w_slack_linear;
+    }
+    // Foothold: the foot position at its landing stage k ≥ 1 (p_k, a variable) vs foot_ref.
+    for k in 1..n_y {
+        for leg in 0..4 {
+            if lands(input, k, leg) {
+                let pv = layout.foot(k - 1, leg);
+                let r = input.foot_ref[k][leg];
+                for j in 0..3 {
+                    out.p_diag[pv + j] = 2.0 * s.w_foothold;
+                    out.q[pv + j] = -2.0 * s.w_foothold * r[j];
+                }
+            }
+        }
+    }
+}
+
+/// The naive QP of `input`.
+pub fn naive_qp(
+    input: &MpcInput,
+    model: &MpcModel,
+    settings: &MpcSettings,
+) -> (NaiveLayout, QpData) {
+    let layout = NaiveLayout::new(input.contacts.len());
+    let mut data = QpData::default();
+    assemble_naive(&layout, input, model, settings, &mut data);
+    (layout, data)
+}
+
+/// Outcome of one naive solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NaiveSolution {
+    /// Status.
+    pub status: MpcStatus,
+    /// GRFs in the world per stage and leg.
+    pub forces: Vec<[Vector3<f64>; 4]>,
+    /// Foot position at the first touch-down of each leg inside the horizon (stage ≥ 1).
+    pub footholds: [Option<Vector3<f64>>; 4],
+    /// Solver iterations.
+    pub iterations: u32,
+    /// Wall time: assembly + solver setup + solve.
+    pub solve_time_s: f64,
+}
+
+impl NaiveSolution {
+    /// The first-stage forces (the ones the robot applies).
+    pub fn first_stage_forces(&self) -> [Vector3<f64>; 4] {
+        self.forces
+            .first()
+            .copied()
+            .unwrap_or([Vector3::zeros(); 4])
+    }
+}
+
+/// Assembles the naive QP of `input` and solves it with a new clarabel solver set up with
+/// `clarabel`.
+pub fn solve_naive(
+    input: &MpcInput,
+    model: &MpcModel,
+    settings: &MpcSettings,
+    clarabel: DefaultSettings<f64>,
+) -> NaiveSolution {
+    let start = Instant::now();
+    let (layout, data) = naive_qp(input, model, settings);
+    let n_y = layout.n_y;
+    let (a, _) = triplets_to_csc(layout.n_eq() + layout.n_ineq(), layout.n_vars(), &data.a);
+    let p = diagonal_csc(&data.p_diag);
+    let cones = [
+        SupportedConeT::ZeroConeT(layout.n_eq()),
+        SupportedConeT::NonnegativeConeT(layout.n_ineq()),
+    ];
+    let mut solver = match DefaultSolver::new(&p, &data.q, &a, &data.b, &cones, clarabel) {
+        Ok(s) => s,
+        Err(_) => {
+            return NaiveSolution {
+                status: MpcStatus::Failed,
+                forces: vec![[Vector3::zeros(); 4]; n_y],
+                footholds: [None; 4],
+                iterations: 0,
+                solve_time_s: start.elapsed().as_secs_f64(),
+            }
+        }
+    };
+    solver.solve();
+    let sol = &solver.solution;
+    let status = match sol.status {
+        SolverStatus::Solved => MpcStatus::Solved,
+        SolverStatus::AlmostSolved => MpcStatus::AlmostSolved,
+        _ => MpcStatus::Failed,
+    };
+    let z = &sol.x;
+    let v3 = |i: usize| Vector3::new(z[i], z[i + 1], z[i + 2]);
+    let forces = (0..n_y)
+        .map(|k| std::array::from_fn(|leg| v3(layout.force(k, leg))))
+        .collect();
+    let footholds = std::array::from_fn(|leg| {
+        (1..n_y)
+            .find(|&k| lands(input, k, leg))
+            .map(|k| v3(layout.foot(k - 1, leg)))
+    });
+    NaiveSolution {
+        status,
+        forces,
+        footholds,
+        iterations: sol.iterations,
+        solve_time_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Shared by the benchmark and `pacc-qp-dump`.
+
+/// A robot standing still at the origin in its home pose at time `t` (all feet down): the
+/// synthetic state of `agent/tests/mpc_qp.rs`.
+pub fn standing_estimate(robot: &RobotDescription, model: &BodyModel, t: f64) -> Estimate {
+    let kin = LegKinematics::new(robot);
+    let base = Vector3::new(0.0, 0.0, robot.home_base_height_m());
+    let q = [robot.home_q_rad; 4];
+    let mut feet_b = [Vector3::zeros(); 4];
+    let mut jac = [Matrix3::zeros(); 4];
+    for leg in 0..4 {
+        let (p, j) = kin.foot_and_jacobian(leg, q[leg]);
+        feet_b[leg] = p;
+        jac[leg] = j;
+    }
+    Estimate {
+        t_s: t,
+        rot: Matrix3::identity(),
+        rpy: Vector3::zeros(),
+        omega_b: Vector3::zeros(),
+        base_pos: base,
+        base_vel: Vector3::zeros(),
+        com: base + model.com_offset_b,
+        com_vel: Vector3::zeros(),
+        q,
+        dq: [[0.0; 3]; 4],
+        feet_b,
+        jac,
+        feet_w: feet_b.map(|p| base + p),
+        contact: [true; 4],
+    }
+}
+
+fn json_f64s(v: &[f64]) -> String {
+    let mut s = String::with_capacity(v.len() * 12 + 2);
+    s.push('[');
+    for (i, x) in v.iter().enumerate() {
+        if i > 0 {
+            s.push(',');
+        }
+        if x.is_finite() {
+            let _ = write!(s, "{x:?}");
+        } else {
+            s.push_str("null");
+        }
+    }
+    s.push(']');
+    s
+}
+
+fn json_usizes(v: &[usize]) -> String {
+    let items: Vec<String> = v.iter().map(|x| x.to_string()).collect();
+    format!("[{}]", items.join(","))
+}
+
+fn json_opt(v: Option<usize>) -> String {
+    v.map_or("null".to_string(), |x| x.to_string())
+}
+
+fn json_csc(c: &CscMatrix<f64>) -> String {
+    format!(
+        "{{\"m\":{},\"n\":{},\"colptr\":{},\"rowval\":{},\"nzval\":{}}}",
+        c.m,
+        c.n,
+        json_usizes(&c.colptr),
+        json_usizes(&c.rowval),
+        json_f64s(&c.nzval)
+    )
+}
+
+/// One QP as a JSON object: `P` (upper triangle) and `A` as CSC (0-based `colptr`, `rowval`,
+/// `nzval`, `m`, `n`), `q`, `b`, the cones of A z + s = b, s ∈ K, the sizes, and `layout`
+/// (a JSON value describing where the variables and rows are) and `meta` (a JSON object of
+/// extra fields, merged in).
+pub fn qp_json(
+    formulation: &str,
+    n_eq: usize,
+    n_ineq: usize,
+    data: &QpData,
+    layout: &str,
+    meta: &str,
+) -> String {
+    let n = data.p_diag.len();
+    let m = n_eq + n_ineq;
+    let (a, _) = triplets_to_csc(m, n, &data.a);
+    let p = diagonal_csc(&data.p_diag);
+    let meta = meta
+        .trim()
+        .trim_start_matches('{')
+        .trim_end_matches('}')
+        .trim();
+    let meta = if meta.is_empty() {
+        String::new()
+    } else {
+        format!("{meta},")
+    };
+    format!(
+        "{{\"formulation\":\"{formulation}\",{meta}\"n\":{n},\"m\":{m},\"n_eq\":{n_eq},\"n_ineq\":{n_ineq},\
+         \"nnz_A\":{},\"cones\":[{{\"type\":\"zero\",\"dim\":{n_eq}}},{{\"type\":\"nonnegative\",\"dim\":{n_ineq}}}],\
+         \"layout\":{layout},\"P\":{},\"q\":{},\"A\":{},\"b\":{}}}",
+        a.nzval.len(),
+        json_csc(&p),
+        json_f64s(&data.q),
+        json_csc(&a),
+        json_f64s(&data.b)
+    )
+}
+
+fn json_contacts(c: &[[bool; 4]]) -> String {
+    let items: Vec<String> = c
+        .iter()
+        .map(|s| format!("[{},{},{},{}]", s[0], s[1], s[2], s[3]))
+        .collect();
+    format!("[{}]", items.join(","))
+}
+
+/// The variable and row layout of a tuned (per-pattern) QP as JSON.
+pub fn tuned_layout_json(layout: &Layout) -> String {
+    let stages: Vec<String> = (0..layout.n_y)
+        .map(|k| {
+            let f: Vec<String> = layout.force_var[k].iter().map(|v| json_opt(*v)).collect();
+            format!(
+                "{{\"force_var\":[{}],\"slack_var\":{},\"state_var\":{}}}",
+                f.join(","),
+                json_opt(layout.slack_var[k]),
+                layout.state_var[k]
+            )
+        })
+        .collect();
+    let landings: Vec<String> = layout
+        .landings
+        .iter()
+        .map(|l| {
+            format!(
+                "{{\"leg\":{},\"stage\":{},\"var\":{}}}",
+                l.leg, l.stage, l.var
+            )
+        })
+        .collect();
+    let n_friction = 6 * layout.force_var.iter().flatten().flatten().count();
+    let n_box = 4 * layout.landings.len();
+    let s = layout.stance_now;
+    format!(
+        "{{\"legs\":[\"FL\",\"FR\",\"RL\",\"RR\"],\"n_y\":{},\"stance_now\":[{},{},{},{}],\"contacts\":{},\
+         \"variables\":\"per stage k: f_(k,leg) xyz for stance legs, ZMP slack where >= 3 stance feet, x_(k+1) = [theta, r, omega_B, rdot]; then one foothold (x, y) per landing\",\
+         \"stages\":[{}],\"landings\":[{}],\
+         \"rows\":{{\"dynamics\":[0,{}],\"friction_and_force_bounds\":[{},{}],\"zmp\":[{},{}],\"foothold_box\":[{},{}]}}}}",
+        layout.n_y,
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        json_contacts(&layout.contacts),
+        stages.join(","),
+        landings.join(","),
+        layout.n_eq,
+        layout.n_eq,
+        layout.n_eq + n_friction,
+        layout.n_eq + n_friction,
+        layout.n_eq + layout.n_ineq - n_box,
+        layout.n_eq + layout.n_ineq - n_box,
+        layout.n_eq + layout.n_ineq
+    )
+}
+
+/// The variable and row layout of the naive QP as JSON.
+pub fn naive_layout_json(layout: &NaiveLayout, input: &MpcInput) -> String {
+    let s = input.stance_now;
+    format!(
+        "{{\"legs\":[\"FL\",\"FR\",\"RL\",\"RR\"],\"n_y\":{},\"stance_now\":[{},{},{},{}],\"contacts\":{},\
+         \"variables\":\"stage k occupies [{v}k, {v}k+{v}): forces f_(k,leg) xyz at +3 leg, foot velocities v_(k,leg) at +12+3 leg, x_(k+1) = [theta, r, omega_B, rdot] at +24, feet p_(k+1,leg) at +36+3 leg, ZMP slack at +48\",\
+         \"stage_vars\":{v},\
+         \"rows\":\"equalities: stage k at [{e}k, {e}k+{e}): 12 base dynamics then 12 foot dynamics; inequalities from {n_eq}: stage k at {n_eq}+[{i}k, {i}k+{i}): per leg 4 pyramid + (-fz <= 0) + (fz <= delta fmax), per leg and axis v <= ub and -v <= ub, 4 ZMP edges (starting at FL, RL, RR, FR), slack >= 0, per leg the foothold box on p_(k+1) x and y (+, -), active when k+1 is its landing stage\",\
+         \"stage_eq\":{e},\"stage_ineq\":{i}}}",
+        layout.n_y,
+        s[0],
+        s[1],
+        s[2],
+        s[3],
+        json_contacts(&input.contacts),
+        v = NaiveLayout::STAGE_VARS,
+        e = NaiveLayout::STAGE_EQ,
+        i = NaiveLayout::STAGE_INEQ,
+        n_eq = layout.n_eq(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::locomotion::{Locomotion, WalkSettings};
+    use crate::mpc::solver::Mpc;
+    use pacc_protocol::robot::ArmDescription;
+    use pacc_protocol::scenario::ArmMount;
+
+    /// Both formulations solved tight give the same first-stage forces, except where a foot
+    /// touches down at stage 0 (p₀ is data here, a foothold variable in the tuned QP).
+    #[test]
+    fn naive_and_tuned_agree_on_the_first_stage_forces() {
+        let robot = RobotDescription::aliengo();
+        let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
+        let settings = WalkSettings::default();
+        let tight = MpcSettings {
+            tolerance: 1e-8,
+            max_iterations: 200,
+            ..settings.mpc.clone()
+        };
+        let mut loco = Locomotion::new(model.clone(), settings.clone(), false);
+        let mm = loco.mpc_model();
+        let mut mpc = Mpc::new(mm.clone(), tight.clone());
+        let cmd = [0.2, 0.0, 0.0];
+        let _ = loco.mpc_input(&standing_estimate(&robot, &model, 0.0), 0.0, cmd, None);
+        let mut compared = 0;
+        for step in 1..=24 {
+            let t = 0.1 * step as f64;
+            let input = loco.mpc_input(&standing_estimate(&robot, &model, t), t, cmd, None);
+            if (0..4).any(|l| lands(&input, 0, l)) {
+                continue;
+            }
+            let tuned = mpc.solve(&input);
+            let naive = solve_naive(
+                &input,
+                &mm,
+                &tight,
+                DefaultSettings {
+                    verbose: false,
+                    ..DefaultSettings::default()
+                },
+            );
+            assert_eq!(tuned.status, MpcStatus::Solved, "t = {t}");
+            assert_eq!(naive.status, MpcStatus::Solved, "t = {t}");
+            for leg in 0..4 {
+                let d = (tuned.forces[0][leg] - naive.first_stage_forces()[leg]).norm();
+                assert!(
+                    d < 0.05,
+                    "t = {t} leg {leg}: tuned {} naive {} ({d} N)",
+                    tuned.forces[0][leg],
+                    naive.forces[0][leg]
+                );
+            }
+            compared += 1;
+        }
+        assert!(compared >= 20, "{compared} instances compared");
+    }
+}
