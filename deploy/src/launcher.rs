@@ -408,7 +408,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         }
     }
     bar.finish_and_clear();
-    recorder.flush();
+    recorder.finish();
     if recorder.write_errors > 0 {
         tracing::warn!(
             errors = recorder.write_errors,
@@ -471,6 +471,23 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     };
     let mut metrics = Metrics::assemble(world.as_str(), &sim, &agent_reports, outcomes, problem);
     metrics.add_force_analysis(&recorder.force_series, scenario.leader.start_delay_s + 2.0);
+    if recorder
+        .rows
+        .values()
+        .any(|r| r.iter().any(|t| t.controller == "walk"))
+    {
+        let roles = scenario
+            .robots
+            .iter()
+            .map(|r| (r.id, format!("{:?}", r.role).to_lowercase()))
+            .collect();
+        let margin = scenario.controller.walk.mpc.zmp_margin_m;
+        if let Err(e) =
+            crate::plots::fig5(&args.out.join("fig5.png"), &recorder.rows, &roles, margin)
+        {
+            tracing::warn!("plot not written: {e:#}");
+        }
+    }
     let path = args.out.join("metrics.json");
     std::fs::write(&path, serde_json::to_string_pretty(&metrics)?)
         .with_context(|| format!("writing {}", path.display()))?;

@@ -10,6 +10,7 @@
 //!   separate OS processes, records their reports and writes `metrics.json`.
 //! - [`analysis`]: force mean and dominant period (the pendulum check).
 //! - [`recorder`]: per-robot CSV time series (telemetry, ground truth).
+//! - [`plots`]: PNG plots laid out like the paper's Fig. 5.
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 
@@ -18,5 +19,6 @@ pub mod inject;
 pub mod launcher;
 pub mod metrics;
 pub mod net;
+pub mod plots;
 pub mod process;
 pub mod recorder;

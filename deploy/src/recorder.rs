@@ -17,8 +17,66 @@ pub const GROUND_TRUTH_HEADER: &str =
 pub const PAYLOAD_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,bottom_z_m,touching_ground,human_x_m,human_y_m,human_z_m,human_yaw_rad";
 
-/// Writes the CSVs of a run into its output folder.
+/// An MCAP recording (Foxglove opens it): one JSON channel per robot and message kind, plus the
+/// payload, stamped with simulated time.
+struct Mcap {
+    writer: mcap::Writer<BufWriter<File>>,
+    schema: u16,
+    channels: BTreeMap<String, u16>,
+    sequence: u32,
+}
+
+impl Mcap {
+    fn create(path: &Path) -> Option<Self> {
+        let mut writer = mcap::Writer::new(BufWriter::new(File::create(path).ok()?)).ok()?;
+        let schema = writer
+            .add_schema("pacc.json", "jsonschema", br#"{"type":"object"}"#)
+            .ok()?;
+        Some(Self {
+            writer,
+            schema,
+            channels: BTreeMap::new(),
+            sequence: 0,
+        })
+    }
+
+    fn write<T: serde::Serialize>(&mut self, topic: &str, t_s: f64, msg: &T) -> bool {
+        let channel = match self.channels.get(topic) {
+            Some(c) => *c,
+            None => match self
+                .writer
+                .add_channel(self.schema, topic, "json", &BTreeMap::new())
+            {
+                Ok(c) => {
+                    self.channels.insert(topic.to_string(), c);
+                    c
+                }
+                Err(_) => return false,
+            },
+        };
+        let Ok(data) = serde_json::to_vec(msg) else {
+            return false;
+        };
+        self.sequence += 1;
+        let ns = (t_s.max(0.0) * 1e9) as u64;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
+        let ok = self.writer.write_to_known_channel(&header, &data).is_ok();
+        // Bound what a killed recorder loses: close the chunk now and then.
+        if self.sequence.is_multiple_of(2000) {
+            let _ = self.writer.flush();
+        }
+        ok
+    }
+}
+
+/// Writes the CSVs and the MCAP recording of a run into its output folder.
 pub struct Recorder {
+    mcap: Option<Mcap>,
     dir: PathBuf,
     payload: Option<BufWriter<File>>,
     /// (t, longitudinal force) per robot, for the analysis.
@@ -39,6 +97,7 @@ impl Recorder {
     /// A recorder writing into `dir`.
     pub fn new(dir: &Path) -> Self {
         Self {
+            mcap: Mcap::create(&dir.join("run.mcap")),
             dir: dir.to_path_buf(),
             payload: None,
             force_series: BTreeMap::new(),
@@ -67,6 +126,11 @@ impl Recorder {
 
     /// Records one telemetry message.
     pub fn telemetry(&mut self, t: &Telemetry) {
+        if let Some(m) = self.mcap.as_mut() {
+            if !m.write(&format!("/robot/{}/telemetry", t.robot), t.sim_time_s, t) {
+                self.write_errors += 1;
+            }
+        }
         let zmp = t.zmp_xy_m;
         let s = t.stance.map(u8::from);
         let feet: Vec<String> = t
@@ -130,6 +194,11 @@ impl Recorder {
 
     /// Records one ground-truth message.
     pub fn ground_truth(&mut self, g: &GroundTruth) {
+        if let Some(m) = self.mcap.as_mut() {
+            if !m.write(&format!("/robot/{}/ground_truth", g.robot), g.sim_time_s, g) {
+                self.write_errors += 1;
+            }
+        }
         let [x, y, z] = g.base_pos_m;
         let [r, p, yaw] = g.base_rpy_rad;
         let [vx, vy, vz] = g.base_lin_vel_m_s;
@@ -157,6 +226,11 @@ impl Recorder {
 
     /// Records one payload ground-truth message.
     pub fn payload(&mut self, p: &PayloadTruth) {
+        if let Some(m) = self.mcap.as_mut() {
+            if !m.write("/payload", p.sim_time_s, p) {
+                self.write_errors += 1;
+            }
+        }
         if self.payload.is_none() {
             let f = File::create(self.dir.join("payload.csv"))
                 .ok()
@@ -185,6 +259,16 @@ impl Recorder {
         if !ok {
             self.write_errors += 1;
         }
+    }
+
+    /// Finishes the MCAP recording (writes its summary and index).
+    pub fn finish(&mut self) {
+        if let Some(mut m) = self.mcap.take() {
+            if m.writer.finish().is_err() {
+                self.write_errors += 1;
+            }
+        }
+        self.flush();
     }
 
     /// Flushes every file.

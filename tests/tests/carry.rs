@@ -145,6 +145,7 @@ fn rr_rigid_bar_on_flat_ground() {
         "{leader}\n{follower}"
     );
     assert_follower_reads_only_its_own_keys(&out);
+    assert_recordings(&out, &[0, 1]);
     for id in [0, 1] {
         let [(sm, sp), (wm, wp)] = force_errors(&out, id);
         assert!(
@@ -207,4 +208,38 @@ fn assert_follower_reads_only_its_own_keys(out: &Path) {
             "follower subscribes to {k}, not one of its own keys"
         );
     }
+}
+
+/// The run's MCAP recording holds every robot's telemetry and ground truth, and the Fig. 5 plot
+/// is a PNG.
+fn assert_recordings(out: &Path, ids: &[u16]) {
+    let png = std::fs::read(out.join("fig5.png")).expect("fig5.png");
+    assert!(
+        png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 20_000,
+        "fig5.png is not a plot"
+    );
+    let bytes = std::fs::read(out.join("run.mcap")).expect("run.mcap");
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+        let m = m.expect("mcap message");
+        let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
+        assert!(v.is_object());
+        *counts.entry(m.channel.topic.clone()).or_default() += 1;
+    }
+    for id in ids {
+        for kind in ["telemetry", "ground_truth"] {
+            let n = counts
+                .get(&format!("/robot/{id}/{kind}"))
+                .copied()
+                .unwrap_or(0);
+            assert!(
+                n > 1000,
+                "/robot/{id}/{kind}: {n} messages in the recording"
+            );
+        }
+    }
+    assert!(
+        counts.get("/payload").copied().unwrap_or(0) > 1000,
+        "{counts:?}"
+    );
 }
