@@ -130,6 +130,27 @@ fn find_bin(dir: &Path, name: &str) -> Result<PathBuf> {
     Ok(p)
 }
 
+/// Renders the recorded snapshots into a numbered strip with `pacc-snapshots` (offscreen GL). A
+/// machine without EGL loses only the picture: failures are logged, the run stands.
+fn render_snapshots(bin_dir: &Path, json: &Path, png: &Path) {
+    if !json.exists() {
+        return;
+    }
+    let bin = bin_dir.join("pacc-snapshots");
+    match Command::new(&bin).arg(json).arg("--out").arg(png).output() {
+        Ok(o) if o.status.success() => tracing::info!("snapshots: {}", png.display()),
+        Ok(o) => tracing::warn!(
+            "snapshots not rendered ({}): {}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ),
+        Err(e) => tracing::warn!("snapshots not rendered: {} ({e})", bin.display()),
+    }
+}
+
 /// Runs a scenario; returns the metrics (also written to `<out>/metrics.json`).
 pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut scenario = Scenario::from_path(&args.scenario)?;
@@ -290,7 +311,11 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         })
     };
     let mut procs = Vec::new();
-    let mut sim_extra = Vec::new();
+    let snapshots_json = std::path::absolute(args.out.join("snapshots.json"))?;
+    let mut sim_extra = vec![
+        "--snapshots".to_string(),
+        snapshots_json.display().to_string(),
+    ];
     if let Some(d) = args.duration_s {
         sim_extra.extend(["--duration-s".to_string(), d.to_string()]);
     }
@@ -488,6 +513,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             tracing::warn!("plot not written: {e:#}");
         }
     }
+    render_snapshots(&bin_dir, &snapshots_json, &args.out.join("snapshots.png"));
     let path = args.out.join("metrics.json");
     std::fs::write(&path, serde_json::to_string_pretty(&metrics)?)
         .with_context(|| format!("writing {}", path.display()))?;

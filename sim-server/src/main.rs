@@ -28,6 +28,13 @@ struct Cli {
     /// Write the end-of-run report as JSON to this file too.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Record evenly spaced snapshots of the run into this JSON file (render them with
+    /// `pacc-snapshots`).
+    #[arg(long)]
+    snapshots: Option<PathBuf>,
+    /// Number of snapshots.
+    #[arg(long, default_value_t = 6)]
+    snapshot_count: usize,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -43,15 +50,25 @@ fn main() -> Result<()> {
     }
     let world = WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?;
     let session = cli.zenoh.open()?;
-    let report = run(
+    let out = run(
         &session,
         &Keys::new(world),
         &scenario,
         &SimOptions {
             wait_for_leader: !cli.no_wait_leader,
+            snapshots: if cli.snapshots.is_some() {
+                cli.snapshot_count
+            } else {
+                0
+            },
         },
         &shutdown,
     )?;
+    let report = out.report;
+    if let Some(path) = &cli.snapshots {
+        std::fs::write(path, serde_json::to_string(&out.snapshots)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     if let Some(path) = &cli.report {
         std::fs::write(path, serde_json::to_string_pretty(&report)?)
             .with_context(|| format!("writing {}", path.display()))?;

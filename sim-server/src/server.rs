@@ -31,6 +31,16 @@ pub const GROUND_TRUTH_EVERY_TICKS: u64 = 10;
 pub struct SimOptions {
     /// Wait for the leader's liveliness token before tick 0.
     pub wait_for_leader: bool,
+    /// Record this many evenly spaced snapshots of the run (0: none).
+    pub snapshots: usize,
+}
+
+/// What a run returns besides its report.
+pub struct RunOutput {
+    /// The end-of-run report.
+    pub report: SimReport,
+    /// Recorded snapshots with the world's MJCF.
+    pub snapshots: crate::world::SnapshotFile,
 }
 
 enum Event {
@@ -56,8 +66,23 @@ pub fn run(
     scenario: &Scenario,
     options: &SimOptions,
     shutdown: &Shutdown,
-) -> Result<SimReport> {
+) -> Result<RunOutput> {
     let mut world = World::new(scenario).context("building the world")?;
+    let total_ticks = scenario.total_ticks();
+    let n_snap = options.snapshots as u64;
+    let snapshot_ticks: Vec<u64> = (0..n_snap)
+        .map(|i| {
+            if n_snap > 1 {
+                i * (total_ticks.saturating_sub(1)) / (n_snap - 1)
+            } else {
+                0
+            }
+        })
+        .collect();
+    let mut snapshots = crate::world::SnapshotFile {
+        xml: world.xml().to_string(),
+        snapshots: Vec::new(),
+    };
     let (tx, rx) = mpsc::channel::<Event>();
 
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
@@ -388,6 +413,9 @@ pub fn run(
                     .map_or([0.0; 3], |w| [w.vx_m_s, w.vy_m_s, w.yaw_rate_rad_s]);
                 world.move_human(cmd, scenario.control_dt_s);
             }
+            if snapshot_ticks.contains(&tick) {
+                snapshots.snapshots.push(world.snapshot());
+            }
             world.step_tick();
             ticks = tick + 1;
             let hook_forces = world.hook_forces();
@@ -482,7 +510,7 @@ pub fn run(
         live_agents = ?live,
         "finished: {reason}"
     );
-    Ok(report)
+    Ok(RunOutput { report, snapshots })
 }
 
 fn apply(world: &mut World, i: usize, s: &mut RobotSlot, c: &JointCommand) {

@@ -86,6 +86,7 @@ struct PayloadHandles {
 
 /// The simulated world.
 pub struct World {
+    xml: String,
     data: MjData<Arc<MjModel>>,
     robots: Vec<RobotHandles>,
     payload: Option<PayloadHandles>,
@@ -164,6 +165,7 @@ impl World {
             }
         }
         Ok(Self {
+            xml: xml.to_string(),
             data,
             robots,
             payload,
@@ -362,6 +364,28 @@ fn payload_handles(
     }))
 }
 
+/// One rendered instant of a run (see the `pacc-snapshots` binary).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Snapshot {
+    /// Simulated time.
+    pub time_s: f64,
+    /// Generalized positions.
+    pub qpos: Vec<f64>,
+    /// Mocap body positions.
+    pub mocap_pos: Vec<[f64; 3]>,
+    /// Mocap body orientations.
+    pub mocap_quat: Vec<[f64; 4]>,
+}
+
+/// Snapshots of a run with the world they belong to.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SnapshotFile {
+    /// The MJCF of the world.
+    pub xml: String,
+    /// The instants, in time order.
+    pub snapshots: Vec<Snapshot>,
+}
+
 /// The payload's state at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PayloadState {
@@ -510,6 +534,21 @@ impl World {
             self.data.ffi_mut().time = 0.0;
         }
         self.data.forward();
+    }
+
+    /// The MJCF text this world was compiled from.
+    pub fn xml(&self) -> &str {
+        &self.xml
+    }
+
+    /// The full simulation state worth rendering: qpos, mocap positions and orientations.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            time_s: self.time_s(),
+            qpos: self.data.qpos().to_vec(),
+            mocap_pos: self.data.mocap_pos().to_vec(),
+            mocap_quat: self.data.mocap_quat().to_vec(),
+        }
     }
 
     /// Whether the world has a simulated human.

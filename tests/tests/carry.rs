@@ -210,14 +210,21 @@ fn assert_follower_reads_only_its_own_keys(out: &Path) {
     }
 }
 
-/// The run's MCAP recording holds every robot's telemetry and ground truth, and the Fig. 5 plot
-/// is a PNG.
+/// The run's MCAP recording holds every robot's telemetry and ground truth, the Fig. 5 plot is a
+/// PNG, and so is the snapshot strip.
 fn assert_recordings(out: &Path, ids: &[u16]) {
     let png = std::fs::read(out.join("fig5.png")).expect("fig5.png");
     assert!(
         png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 20_000,
         "fig5.png is not a plot"
     );
+    // The numbered strip of offscreen-rendered snapshots (Fig. 4): six 480 × 360 frames.
+    let strip = std::fs::read(out.join("snapshots.png"))
+        .expect("snapshots.png (offscreen rendering through EGL)");
+    assert!(strip.starts_with(b"\x89PNG\r\n\x1a\n"));
+    let width = u32::from_be_bytes([strip[16], strip[17], strip[18], strip[19]]);
+    let height = u32::from_be_bytes([strip[20], strip[21], strip[22], strip[23]]);
+    assert_eq!((width, height), (6 * 480, 360));
     let bytes = std::fs::read(out.join("run.mcap")).expect("run.mcap");
     let mut counts = std::collections::BTreeMap::<String, usize>::new();
     for m in mcap::MessageStream::new(&bytes).expect("mcap") {

@@ -1,0 +1,145 @@
+//! `pacc-snapshots`: renders the snapshots a `pacc-sim --snapshots FILE` run recorded into one
+//! numbered strip (like the paper's Fig. 4), offscreen through EGL (no GPU or display needed:
+//! Mesa's software rasterizer). Kept apart from the sim-server so that a machine without GL
+//! loses only the pictures, never the run.
+use anyhow::{Context, Result};
+use clap::Parser;
+use mujoco_rs::prelude::*;
+use mujoco_rs::renderer::MjRenderer;
+use pacc_sim::world::SnapshotFile;
+use std::path::PathBuf;
+
+/// Render a run's snapshots into a numbered strip.
+#[derive(Parser, Debug)]
+#[command(name = "pacc-snapshots", version)]
+struct Cli {
+    /// The snapshots file written by `pacc-sim --snapshots`.
+    input: PathBuf,
+    /// Output PNG.
+    #[arg(long)]
+    out: PathBuf,
+    /// Width of one frame.
+    #[arg(long, default_value_t = 480)]
+    width: u32,
+    /// Height of one frame.
+    #[arg(long, default_value_t = 360)]
+    height: u32,
+}
+
+/// 5 × 7 bitmaps of the digits, one row per byte (low 5 bits, leftmost pixel = bit 4).
+const DIGITS: [[u8; 7]; 10] = [
+    [0x0e, 0x11, 0x13, 0x15, 0x19, 0x11, 0x0e],
+    [0x04, 0x0c, 0x04, 0x04, 0x04, 0x04, 0x0e],
+    [0x0e, 0x11, 0x01, 0x02, 0x04, 0x08, 0x1f],
+    [0x1f, 0x02, 0x04, 0x02, 0x01, 0x11, 0x0e],
+    [0x02, 0x06, 0x0a, 0x12, 0x1f, 0x02, 0x02],
+    [0x1f, 0x10, 0x1e, 0x01, 0x01, 0x11, 0x0e],
+    [0x06, 0x08, 0x10, 0x1e, 0x11, 0x11, 0x0e],
+    [0x1f, 0x01, 0x02, 0x04, 0x08, 0x08, 0x08],
+    [0x0e, 0x11, 0x11, 0x0e, 0x11, 0x11, 0x0e],
+    [0x0e, 0x11, 0x11, 0x0f, 0x01, 0x02, 0x0c],
+];
+
+/// Draws `n` at (x, y) in the RGB image, scaled ×`s`, white on a black box.
+fn draw_number(img: &mut [u8], stride: usize, x: usize, y: usize, n: usize, s: usize) {
+    let text = n.to_string();
+    let (w, h) = (text.len() * 6 * s + 2 * s, 9 * s);
+    for yy in y..y + h {
+        for xx in x..x + w {
+            let i = (yy * stride + xx) * 3;
+            if i + 2 < img.len() {
+                img[i..i + 3].copy_from_slice(&[0, 0, 0]);
+            }
+        }
+    }
+    for (k, ch) in text.bytes().enumerate() {
+        let glyph = DIGITS[(ch - b'0') as usize];
+        for (row, bits) in glyph.iter().enumerate() {
+            for col in 0..5 {
+                if bits & (0x10 >> col) != 0 {
+                    for dy in 0..s {
+                        for dx in 0..s {
+                            let px = x + s + (k * 6 + col) * s + dx;
+                            let py = y + s + row * s + dy;
+                            let i = (py * stride + px) * 3;
+                            if i + 2 < img.len() {
+                                img[i..i + 3].copy_from_slice(&[255, 255, 255]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    let file: SnapshotFile = serde_json::from_str(
+        &std::fs::read_to_string(&cli.input)
+            .with_context(|| format!("reading {}", cli.input.display()))?,
+    )?;
+    anyhow::ensure!(
+        !file.snapshots.is_empty(),
+        "no snapshots in {}",
+        cli.input.display()
+    );
+    let model = MjModel::from_xml_string(&file.xml).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut data = MjData::new(&model);
+    let mut renderer = MjRenderer::builder()
+        .width(cli.width)
+        .height(cli.height)
+        .rgb(true)
+        .build(&model)
+        .map_err(|e| anyhow::anyhow!("creating the offscreen renderer: {e:?}"))?;
+    let trunks: Vec<usize> = (0..256)
+        .filter_map(|id| model.name_to_id(MjtObjBase::mjOBJ_BODY, &format!("r{id}_trunk")))
+        .collect();
+    let (w, h) = (cli.width as usize, cli.height as usize);
+    let n = file.snapshots.len();
+    let stride = w * n;
+    let mut strip = vec![255u8; stride * h * 3];
+    for (i, s) in file.snapshots.iter().enumerate() {
+        data.qpos_mut().copy_from_slice(&s.qpos);
+        for (dst, src) in data.mocap_pos_mut().iter_mut().zip(&s.mocap_pos) {
+            *dst = *src;
+        }
+        for (dst, src) in data.mocap_quat_mut().iter_mut().zip(&s.mocap_quat) {
+            *dst = *src;
+        }
+        data.forward();
+        let mut centre = [0.0; 3];
+        for b in &trunks {
+            let p = data.xpos()[*b];
+            (0..3).for_each(|k| centre[k] += p[k] / trunks.len().max(1) as f64);
+        }
+        let cam = renderer.camera_mut();
+        cam.free();
+        cam.lookat = [centre[0], centre[1], 0.2];
+        cam.distance = 3.2;
+        cam.azimuth = 125.0;
+        cam.elevation = -22.0;
+        renderer
+            .sync_data(&mut data)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        renderer.render().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        let rgb = renderer.rgb_flat().context("renderer returned no RGB")?;
+        // mujoco-rs returns the frame top row first.
+        for row in 0..h {
+            let src = &rgb[row * w * 3..(row + 1) * w * 3];
+            let dst = (row * stride + i * w) * 3;
+            strip[dst..dst + w * 3].copy_from_slice(src);
+        }
+        draw_number(&mut strip, stride, i * w + 8, 8, i + 1, 3);
+    }
+    let f = std::io::BufWriter::new(
+        std::fs::File::create(&cli.out)
+            .with_context(|| format!("creating {}", cli.out.display()))?,
+    );
+    let mut enc = png::Encoder::new(f, stride as u32, h as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()?.write_image_data(&strip)?;
+    println!("{} snapshots -> {}", n, cli.out.display());
+    Ok(())
+}
