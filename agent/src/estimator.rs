@@ -56,13 +56,7 @@ pub fn estimate(frame: &SensorFrame, kin: &LegKinematics, model: &BodyModel) -> 
         std::array::from_fn(|l| std::array::from_fn(|j| frame.leg_q_rad[3 * l + j]));
     let dq: [[f64; 3]; 4] =
         std::array::from_fn(|l| std::array::from_fn(|j| frame.leg_dq_rad_s[3 * l + j]));
-    let mut feet_b = [Vector3::zeros(); 4];
-    let mut jac = [Matrix3::zeros(); 4];
-    for leg in 0..4 {
-        let (p, j) = kin.foot_and_jacobian(leg, q[leg]);
-        feet_b[leg] = p;
-        jac[leg] = j;
-    }
+    let (feet_b, jac) = kin.all_feet(&q);
     Estimate {
         t_s: frame.sim_time_s,
         rot,

@@ -44,6 +44,16 @@ impl LegKinematics {
         [hip, thigh_origin, knee, foot]
     }
 
+    /// Foot positions and Jacobians of all four legs for joint angles `q` (per leg).
+    pub fn all_feet(&self, q: &[[f64; 3]; 4]) -> ([Vector3<f64>; 4], [Matrix3<f64>; 4]) {
+        let mut feet = [Vector3::zeros(); 4];
+        let mut jac = [Matrix3::zeros(); 4];
+        for leg in 0..4 {
+            (feet[leg], jac[leg]) = self.foot_and_jacobian(leg, q[leg]);
+        }
+        (feet, jac)
+    }
+
     /// Foot position and its Jacobian ∂p/∂q (3×3, trunk frame).
     pub fn foot_and_jacobian(&self, leg: usize, q: [f64; 3]) -> (Vector3<f64>, Matrix3<f64>) {
         let [hip, thigh_origin, calf_origin, foot] = self.joint_positions(leg, q);

@@ -12,7 +12,7 @@ use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::AgentReport;
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::scenario::{Scenario, StepMode};
-use pacc_protocol::{decode, encode, RobotId, WorldName};
+use pacc_protocol::{decode, encode, RobotId};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -51,7 +51,7 @@ fn main() -> Result<()> {
     let scenario = Scenario::from_path(&cli.scenario)?;
     let id = RobotId(cli.robot_id);
     let mut agent = Agent::new(&scenario, id)?;
-    let world = WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?;
+    let world = scenario.world_name(cli.world.as_deref())?;
     let keys = Keys::new(world);
     let session = cli.zenoh.open()?;
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");

@@ -9,7 +9,7 @@ use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::scenario::{LeaderInput, LeaderKind, Pose2, Scenario};
-use pacc_protocol::{decode, encode, RobotId, WorldName};
+use pacc_protocol::{decode, encode, RobotId};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -49,9 +49,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     let shutdown = Shutdown::install()?;
     let scenario = Scenario::from_path(&cli.scenario)?;
-    let keys = Keys::new(WorldName::new(
-        cli.world.clone().unwrap_or_else(|| scenario.name.clone()),
-    )?);
+    let keys = Keys::new(scenario.world_name(cli.world.as_deref())?);
     let (targets, start) = match scenario.leader.kind {
         LeaderKind::Robot => {
             let ids = scenario.leader_robots();

@@ -442,6 +442,14 @@ impl Scenario {
         Ok(s)
     }
 
+    /// The world name of a run: `name_override` if given, else the scenario's name.
+    pub fn world_name(
+        &self,
+        name_override: Option<&str>,
+    ) -> Result<crate::ids::WorldName, crate::ids::IdError> {
+        crate::ids::WorldName::new(name_override.unwrap_or(&self.name))
+    }
+
     /// Physics steps per control tick.
     pub fn physics_steps_per_tick(&self) -> u64 {
         (self.control_dt_s / self.physics_dt_s).round() as u64

@@ -5,7 +5,6 @@ use pacc_deploy::net::ZenohArgs;
 use pacc_deploy::process::{init_logging, Shutdown};
 use pacc_protocol::keys::Keys;
 use pacc_protocol::scenario::Scenario;
-use pacc_protocol::WorldName;
 use pacc_sim::server::{run, SimOptions};
 use std::path::PathBuf;
 
@@ -48,7 +47,7 @@ fn main() -> Result<()> {
         scenario.duration_s = d;
         scenario.validate()?;
     }
-    let world = WorldName::new(cli.world.clone().unwrap_or_else(|| scenario.name.clone()))?;
+    let world = scenario.world_name(cli.world.as_deref())?;
     let session = cli.zenoh.open()?;
     let out = run(
         &session,

@@ -154,8 +154,6 @@ impl World {
         } else {
             None
         };
-        let robot_bodies: Vec<usize> = Vec::new();
-        let _ = robot_bodies;
         // Every geom that is neither a robot's nor the payload's is ground or terrain.
         let mut floor_geoms = Vec::new();
         for g in 0..model.ffi().ngeom as usize {

@@ -524,13 +524,7 @@ pub fn standing_estimate(robot: &RobotDescription, model: &BodyModel, t: f64) ->
     let kin = LegKinematics::new(robot);
     let base = Vector3::new(0.0, 0.0, robot.home_base_height_m());
     let q = [robot.home_q_rad; 4];
-    let mut feet_b = [Vector3::zeros(); 4];
-    let mut jac = [Matrix3::zeros(); 4];
-    for leg in 0..4 {
-        let (p, j) = kin.foot_and_jacobian(leg, q[leg]);
-        feet_b[leg] = p;
-        jac[leg] = j;
-    }
+    let (feet_b, jac) = kin.all_feet(&q);
     Estimate {
         t_s: t,
         rot: Matrix3::identity(),
