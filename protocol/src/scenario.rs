@@ -19,7 +19,7 @@
 //! start = { x_m = 0.0, y_m = 0.0, yaw_rad = 0.0 }
 //!
 //! [payload]
-//! kind = "none"                 # "rigid_bar" | "rope"
+//! kind = "none"                 # "rigid_bar" | "rope" (two or more carriers)
 //!
 //! [terrain]
 //! kind = "flat"                 # "stairs" | "rocks" | "circuit"
@@ -139,15 +139,19 @@ pub enum Payload {
     /// Nothing.
     #[default]
     None,
-    /// A rigid bar hooked to the arm tips (ball joints at the hooks).
+    /// A rigid bar hooked to the arm tips (ball joints at the hooks). With three or more robot
+    /// carriers it is a rigid frame instead: a hub at the centroid of the (settled) hooks with
+    /// one straight spoke to each hook, the mass split equally over the spokes, so the frame's
+    /// centre of mass is the hub and each arm carries `mass_kg / N`.
     RigidBar {
-        /// Bar mass.
+        /// Bar (or frame) mass.
         mass_kg: f64,
-        /// Bar length between hooks; the distance between the tips at start when absent.
+        /// Bar length between hooks; the distance between the tips at start when absent. Two
+        /// carriers only (a frame is always fitted to the hooks).
         #[serde(default)]
         length_m: Option<f64>,
     },
-    /// A mass hanging from the tips on ropes.
+    /// A mass hanging from the tips on ropes, one rope per carrier.
     Rope {
         /// Payload mass.
         mass_kg: f64,
@@ -631,7 +635,8 @@ impl Scenario {
             ));
         }
 
-        let carriers = self.robots.len() + usize::from(self.leader.kind == LeaderKind::Human);
+        let human = self.leader.kind == LeaderKind::Human;
+        let carriers = self.robots.len() + usize::from(human);
         match &self.payload {
             Payload::None => {}
             Payload::RigidBar { mass_kg, length_m } => {
@@ -643,6 +648,16 @@ impl Scenario {
                     return Err(invalid(
                         "payload.kind",
                         "\"rigid_bar\" needs two carriers (robots or the human)",
+                    ));
+                }
+                if carriers > 2 && length_m.is_some() {
+                    return Err(invalid(
+                        "payload.length_m",
+                        format!(
+                            "{} with {carriers} carriers (only a two-carrier bar has a length; \
+                             a frame for three or more is fitted to the hooks: leave it out)",
+                            length_m.unwrap_or_default()
+                        ),
                     ));
                 }
             }
@@ -659,6 +674,16 @@ impl Scenario {
                     ));
                 }
             }
+        }
+        if human && self.payload != Payload::None && self.robots.len() != 1 {
+            return Err(invalid(
+                "robots",
+                format!(
+                    "{} robots with leader.kind = \"human\" (the human holds one end of the \
+                     payload, exactly one robot the other)",
+                    self.robots.len()
+                ),
+            ));
         }
         if self.leader.kind == LeaderKind::Human && self.payload == Payload::None {
             return Err(invalid(
@@ -741,9 +766,103 @@ impl Scenario {
             .validate("robot")
             .map_err(|(f, v)| invalid(f, v))?;
         self.arm.validate("arm").map_err(|(f, v)| invalid(f, v))?;
+        if carriers >= 3 {
+            self.validate_team_layout()?;
+        }
+        Ok(())
+    }
+
+    /// Where robot `spec`'s hook is at the start (arm in its zero position, trunk at the home
+    /// height): the approximate hook the payload is fitted to.
+    pub fn start_hook_world(&self, spec: &RobotSpec) -> [f64; 3] {
+        let t = self.arm.tip_zero_in_trunk(spec.arm_mount == ArmMount::Back);
+        let (s, c) = spec.start.yaw_rad.sin_cos();
+        [
+            spec.start.x_m + c * t[0] - s * t[1],
+            spec.start.y_m + s * t[0] + c * t[1],
+            self.robot.home_base_height_m() + t[2],
+        ]
+    }
+
+    /// A payload of three or more robots is a frame (or a rope knot) centred on the hooks'
+    /// centroid, with one spoke to each hook. The layout must let every arm reach it: hooks
+    /// apart, each arm pointing towards the centre (else the frame would run through the
+    /// trunk and the arm would be pulled backwards), and not further than
+    /// [`MAX_SPOKE_M`] from it (a rope must be longer than the hook's horizontal distance).
+    fn validate_team_layout(&self) -> Result<(), ScenarioError> {
+        let hooks: Vec<[f64; 3]> = self
+            .robots
+            .iter()
+            .map(|r| self.start_hook_world(r))
+            .collect();
+        let n = hooks.len() as f64;
+        let hub = [0, 1, 2].map(|k| hooks.iter().map(|h| h[k]).sum::<f64>() / n);
+        for (i, (r, h)) in self.robots.iter().zip(&hooks).enumerate() {
+            for (j, o) in hooks[..i].iter().enumerate() {
+                let d = (h[0] - o[0]).hypot(h[1] - o[1]);
+                if d < MIN_HOOK_SPACING_M {
+                    return Err(invalid(
+                        format!("robots[{i}].start"),
+                        format!(
+                            "its hook starts {d:.2} m from robots[{j}]'s (the hooks of a shared \
+                             payload must be at least {MIN_HOOK_SPACING_M} m apart)"
+                        ),
+                    ));
+                }
+            }
+            let to_hub = [hub[0] - h[0], hub[1] - h[1]];
+            let dist = to_hub[0].hypot(to_hub[1]);
+            let heading = r.start.yaw_rad
+                + if r.arm_mount == ArmMount::Back {
+                    std::f64::consts::PI
+                } else {
+                    0.0
+                };
+            let along = to_hub[0] * heading.cos() + to_hub[1] * heading.sin();
+            if along <= 0.05 * dist {
+                let mount = match r.arm_mount {
+                    ArmMount::Front => "front",
+                    ArmMount::Back => "back",
+                };
+                return Err(invalid(
+                    format!("robots[{i}].arm_mount"),
+                    format!(
+                        "\"{mount}\": the hook points away from the payload's centre at \
+                         ({:.2}, {:.2}) m (each arm must point towards the shared payload)",
+                        hub[0], hub[1]
+                    ),
+                ));
+            }
+            if dist > MAX_SPOKE_M {
+                return Err(invalid(
+                    format!("robots[{i}].start"),
+                    format!(
+                        "its hook starts {dist:.2} m from the payload's centre (at most \
+                         {MAX_SPOKE_M} m for a shared frame)"
+                    ),
+                ));
+            }
+            if let Payload::Rope { rope_length_m, .. } = self.payload {
+                if rope_length_m <= dist {
+                    return Err(invalid(
+                        "payload.rope_length_m",
+                        format!(
+                            "{rope_length_m} (shorter than robots[{i}]'s hook distance \
+                             {dist:.2} m from the ropes' knot above the payload)"
+                        ),
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 }
+
+/// Smallest horizontal distance between two hooks of a payload shared by three or more robots.
+pub const MIN_HOOK_SPACING_M: f64 = 0.3;
+/// Largest horizontal distance from a hook to the centre of a payload shared by three or more
+/// robots (the length of the frame's spoke).
+pub const MAX_SPOKE_M: f64 = 3.0;
 
 fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
     if v.is_finite() && v > 0.0 {
@@ -874,6 +993,97 @@ start = { x_m = -1.2 }
                 "{err} does not mention {needle}"
             );
         }
+    }
+
+    /// Leader in front (arm back), two followers side by side behind it (arms front).
+    const TEAM: &str = r#"
+name = "team"
+duration_s = 2.0
+[[robots]]
+id = 0
+role = "leader"
+arm_mount = "back"
+[[robots]]
+id = 1
+role = "follower"
+start = { x_m = -2.0, y_m = 0.5 }
+[[robots]]
+id = 2
+role = "follower"
+start = { x_m = -2.0, y_m = -0.5 }
+[payload]
+kind = "rigid_bar"
+mass_kg = 10.5
+"#;
+
+    fn error_of(text: &str) -> (String, String) {
+        match Scenario::from_toml(text) {
+            Err(ScenarioError::Invalid { field, value }) => (field, value),
+            other => panic!("expected a field error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_team_of_three_shares_one_frame() {
+        let s = Scenario::from_toml(TEAM).unwrap();
+        assert_eq!(s.robots.len(), 3);
+        let rope = TEAM.replace(
+            "kind = \"rigid_bar\"\nmass_kg = 10.5",
+            "kind = \"rope\"\nmass_kg = 3.0\nrope_length_m = 1.0",
+        );
+        assert!(Scenario::from_toml(&rope).is_ok());
+        // Four robots: a fourth follower on the leader's left front, arm pointing back.
+        let four = TEAM.replace(
+            "[payload]",
+            "[[robots]]\nid = 3\nrole = \"follower\"\narm_mount = \"back\"\nstart = { x_m = 0.0, y_m = 1.0 }\n[payload]",
+        );
+        assert!(Scenario::from_toml(&four).is_ok());
+    }
+
+    #[test]
+    fn impossible_team_layouts_name_their_field() {
+        // Robot 2 faces sideways, away from the frame: its hook would pull backwards.
+        let away = TEAM.replace(
+            "x_m = -2.0, y_m = -0.5",
+            "x_m = -2.0, y_m = -0.5, yaw_rad = -1.5708",
+        );
+        let (field, value) = error_of(&away);
+        assert_eq!(field, "robots[2].arm_mount", "{value}");
+        assert!(value.contains("points away"), "{value}");
+        // A frame has no length.
+        assert_eq!(
+            error_of(&TEAM.replace("mass_kg = 10.5", "mass_kg = 10.5\nlength_m = 1.0")).0,
+            "payload.length_m"
+        );
+        // Hooks on top of each other: two followers facing each other across the frame.
+        let close = TEAM
+            .replace(
+                "x_m = -2.0, y_m = 0.5",
+                "x_m = -1.5, y_m = 0.56, yaw_rad = -1.5708",
+            )
+            .replace(
+                "x_m = -2.0, y_m = -0.5",
+                "x_m = -1.5, y_m = -0.56, yaw_rad = 1.5708",
+            );
+        let (field, value) = error_of(&close);
+        assert_eq!(field, "robots[2].start", "{value}");
+        // A hook far from the others.
+        let far = TEAM.replace(
+            "x_m = -2.0, y_m = -0.5",
+            "x_m = -2.0, y_m = -7.0, yaw_rad = 1.5708",
+        );
+        assert_eq!(error_of(&far).0, "robots[2].start");
+        // Ropes too short to reach the knot.
+        let short = TEAM.replace(
+            "kind = \"rigid_bar\"\nmass_kg = 10.5",
+            "kind = \"rope\"\nmass_kg = 3.0\nrope_length_m = 0.3",
+        );
+        assert_eq!(error_of(&short).0, "payload.rope_length_m");
+        // The human holds one end: one robot only.
+        let human = TEAM
+            .replace("role = \"leader\"", "role = \"follower\"")
+            .replace("[payload]", "[leader]\nkind = \"human\"\n[payload]");
+        assert_eq!(error_of(&human).0, "robots");
     }
 
     #[test]
