@@ -1,23 +1,58 @@
-//! `pacc-agent`: one robot's agent process. Subscribes only to its own robot's keys.
+//! `pacc-agent`: one robot's agent process. Subscribes only to its own robot's keys, plus the
+//! sim-server's liveliness token (to notice a sim-server that went away and came back).
+//!
+//! Faults it survives without exiting:
+//!
+//! - **The sim-server goes away and comes back** (or a new episode starts: the tick goes
+//!   backwards): the agent keeps its process, its Zenoh session and its token, and starts afresh
+//!   from the next frame (new controller state, new MPC thread).
+//! - **Stale sensor data in real time** (no frame for `2 × stale_command_s`, at least 50 ms, e.g.
+//!   a cut link): the agent makes its robot safe (publishes a `Damp` command; the sim-server damps
+//!   a robot without fresh commands anyway) and counts the event. When frames come back it
+//!   re-initialises from the current state.
+//! - **Joining a running episode** (a restarted agent, or one whose data was stale): the agent
+//!   first stands the robot up with the stand controller (home pose, gravity compensation) until
+//!   the legs are at home, the trunk upright and still, all feet down (at least 1 s, at most 4 s
+//!   of simulated time), then walks again with a fresh walking controller.
+//!
+//! In real time only the newest queued sensor frame is answered; older ones are skipped.
 use anyhow::{Context, Result};
 use clap::Parser;
 use pacc_agent::mpc::solver::Mpc;
 use pacc_agent::mpc::MpcPlan;
-use pacc_agent::node::MpcRequest;
+use pacc_agent::node::{AgentStats, MpcRequest};
 use pacc_agent::Agent;
 use pacc_deploy::net::ZenohArgs;
 use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
 use pacc_protocol::keys::{Keys, RobotChannel};
+use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::AgentReport;
-use pacc_protocol::messages::sim_to_agent::SimToAgent;
-use pacc_protocol::scenario::{Scenario, StepMode};
+use pacc_protocol::messages::sim_to_agent::{SensorFrame, SimToAgent};
+use pacc_protocol::scenario::{ControllerKind, Scenario, StepMode};
 use pacc_protocol::{decode, encode, RobotId};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
 use zenoh::Wait;
+
+/// Shortest stand before walking again after joining a running episode, s of simulated time.
+const RECOVER_MIN_S: f64 = 1.0;
+/// Longest stand before walking again anyway, s of simulated time.
+const RECOVER_MAX_S: f64 = 4.0;
+/// Legs count as at home within this many radians of the home pose.
+const RECOVER_HOME_TOL_RAD: f64 = 0.15;
+/// The robot counts as still below this leg-joint speed, rad/s.
+const RECOVER_STILL_RAD_S: f64 = 0.5;
+/// A robot whose legs are further than this from home (any joint, rad) is lying down and first
+/// rises through the crouch pose.
+const RISE_IF_OFF_HOME_RAD: f64 = 0.8;
+/// Crouch pose of the rise (hip, thigh, calf), rad: feet under the hips, knees folded.
+const CROUCH_Q_RAD: [f64; 3] = [0.0, 1.3, -2.6];
+/// Durations of the two rise phases (legs to the crouch, crouch to home), s of simulated time.
+const RISE_PHASE_S: f64 = 1.0;
 
 /// Drives one robot of a scenario.
 #[derive(Parser, Debug)]
@@ -42,6 +77,166 @@ enum Event {
     Sim(SimToAgent),
     Window(VelocityWindow),
     Bad(String, String),
+    SimAlive(bool),
+}
+
+/// The robot's controller with its MPC thread; replaced as a whole on re-initialisation.
+struct Brain {
+    agent: Agent,
+    req_tx: Option<mpsc::Sender<MpcRequest>>,
+    plan_rx: mpsc::Receiver<(f64, MpcPlan)>,
+    /// Standing up before walking (joined a running episode).
+    recovery: Option<Recovery>,
+}
+
+/// Standing a robot up before it walks again.
+struct Recovery {
+    /// The stand controller (home pose, gravity compensation).
+    stand: Agent,
+    /// Simulated time the stand controller took over.
+    since: f64,
+    /// A lying robot first rises: joint positions and time at the start of the rise.
+    rise: Option<([f64; 12], f64)>,
+}
+
+impl Recovery {
+    /// Joint torques of the rise at `frame`, None once it is over: joint PD along a smooth path
+    /// from where the legs were to the crouch pose, then to the home pose.
+    fn rise_torques(&mut self, frame: &SensorFrame, scenario: &Scenario) -> Option<Vec<f64>> {
+        let (q0, t0) = self.rise?;
+        let t = frame.sim_time_s - t0;
+        if t >= 2.0 * RISE_PHASE_S {
+            self.rise = None;
+            self.since = frame.sim_time_s;
+            return None;
+        }
+        let smooth = |x: f64| {
+            let x = x.clamp(0.0, 1.0);
+            x * x * (3.0 - 2.0 * x)
+        };
+        let home = scenario.robot.home_q_rad;
+        let limits = scenario.robot.torque_limit_nm;
+        let c = &scenario.controller;
+        Some(
+            (0..12)
+                .map(|i| {
+                    let j = i % 3;
+                    let target = if t < RISE_PHASE_S {
+                        let a = smooth(t / RISE_PHASE_S);
+                        q0[i] + a * (CROUCH_Q_RAD[j] - q0[i])
+                    } else {
+                        let a = smooth(t / RISE_PHASE_S - 1.0);
+                        CROUCH_Q_RAD[j] + a * (home[j] - CROUCH_Q_RAD[j])
+                    };
+                    let tau = c.stand_kp_nm_per_rad * (target - frame.leg_q_rad[i])
+                        - c.stand_kd_nm_s_per_rad * frame.leg_dq_rad_s[i];
+                    tau.clamp(-limits[j], limits[j])
+                })
+                .collect(),
+        )
+    }
+}
+
+impl Brain {
+    /// A fresh controller; `recover` (the frame it starts from): stand up first.
+    fn new(scenario: &Scenario, id: RobotId, recover: Option<&SensorFrame>) -> Result<Self> {
+        let agent = Agent::new(scenario, id)?;
+        let (plan_tx, plan_rx) = mpsc::channel::<(f64, MpcPlan)>();
+        let req_tx = match agent.mpc_setup() {
+            Some((model, settings)) => {
+                let (req_tx, req_rx) = mpsc::channel::<MpcRequest>();
+                // Ends when this brain (its request sender) is dropped.
+                std::thread::Builder::new()
+                    .name("mpc".into())
+                    .spawn(move || {
+                        let mut mpc = Mpc::new(model, settings);
+                        for req in req_rx {
+                            let plan = mpc.solve(&req.input);
+                            if plan_tx.send((req.t_s, plan)).is_err() {
+                                break;
+                            }
+                        }
+                    })
+                    .context("starting the MPC thread")?;
+                Some(req_tx)
+            }
+            None => None,
+        };
+        let recovery = match recover {
+            Some(f) if scenario.controller.kind != ControllerKind::Stand => {
+                let mut stand = scenario.clone();
+                stand.controller.kind = ControllerKind::Stand;
+                let home = scenario.robot.home_q_rad;
+                let lying =
+                    (0..12).any(|i| (f.leg_q_rad[i] - home[i % 3]).abs() > RISE_IF_OFF_HOME_RAD);
+                Some(Recovery {
+                    stand: Agent::new(&stand, id)?,
+                    since: f.sim_time_s,
+                    rise: lying.then_some((f.leg_q_rad, f.sim_time_s)),
+                })
+            }
+            _ => None,
+        };
+        Ok(Self {
+            agent,
+            req_tx,
+            plan_rx,
+            recovery,
+        })
+    }
+
+    fn on_window(&mut self, w: VelocityWindow) {
+        if let Some(r) = &mut self.recovery {
+            r.stand.on_window(w.clone());
+        }
+        self.agent.on_window(w);
+    }
+}
+
+/// Whether a standing-up robot is ready to walk: legs at home, still, trunk upright, feet down.
+fn stood_up(frame: &SensorFrame, home: &[f64; 3]) -> bool {
+    let [_, x, y, _] = frame.imu.quat_wxyz;
+    // z-z entry of the trunk rotation: cosine of the tilt.
+    let upright = 1.0 - 2.0 * (x * x + y * y) > 0.15f64.cos();
+    let at_home = (0..12).all(|i| (frame.leg_q_rad[i] - home[i % 3]).abs() < RECOVER_HOME_TOL_RAD);
+    let still = frame
+        .leg_dq_rad_s
+        .iter()
+        .all(|v| v.abs() < RECOVER_STILL_RAD_S);
+    upright && at_home && still && frame.foot_contact.iter().all(|c| *c)
+}
+
+fn merge(acc: &mut AgentStats, s: &AgentStats) {
+    acc.solve_ms.extend_from_slice(&s.solve_ms);
+    acc.mpc_failures += s.mpc_failures;
+    acc.zmp_margins_m.extend_from_slice(&s.zmp_margins_m);
+    acc.stand_fallback_ticks += s.stand_fallback_ticks;
+}
+
+/// What happened to the link with the sim-server, as the control loop sees it.
+#[derive(Default)]
+struct Link {
+    /// The sim-server's token went away; the next frame starts a new episode.
+    sim_lost: bool,
+    /// Real time: the robot was made safe for stale sensor data; the next frame re-initialises.
+    stale: bool,
+    /// Times the robot was made safe for stale sensor data.
+    stale_events: u64,
+    /// Re-initialisations (new episode, data back after staleness).
+    reinits: u64,
+    /// Sensor frames skipped (duplicates, or older than a newer queued one in real time).
+    skipped: u64,
+}
+
+impl Link {
+    fn on_sim_alive(&mut self, up: bool) {
+        if up {
+            tracing::info!("sim-server up");
+        } else {
+            tracing::warn!("sim-server gone: waiting for it to come back");
+            self.sim_lost = true;
+        }
+    }
 }
 
 fn main() -> Result<()> {
@@ -50,11 +245,12 @@ fn main() -> Result<()> {
     let shutdown = Shutdown::install()?;
     let scenario = Scenario::from_path(&cli.scenario)?;
     let id = RobotId(cli.robot_id);
-    let mut agent = Agent::new(&scenario, id)?;
+    let mut brain = Brain::new(&scenario, id, None)?;
     let world = scenario.world_name(cli.world.as_deref())?;
     let keys = Keys::new(world);
     let session = cli.zenoh.open()?;
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
+    let lockstep = scenario.step_mode == StepMode::Lockstep;
 
     let (tx, rx) = mpsc::channel::<Event>();
     let sensors_key = keys.robot(id, RobotChannel::Sensors);
@@ -96,10 +292,27 @@ fn main() -> Result<()> {
         })
         .wait()
         .map_err(z)?;
+    let txl = tx.clone();
+    let _sim_alive = session
+        .liveliness()
+        .declare_subscriber(keys.alive_sim())
+        .history(true)
+        .callback(move |sample| {
+            let _ = txl.send(Event::SimAlive(sample.kind() == SampleKind::Put));
+        })
+        .wait()
+        .map_err(z)?;
     drop(tx);
+    // Lockstep must not lose a command; in real time only the latest one matters, and a command
+    // that cannot go out (a cut link) must not block the control loop.
+    let command_cc = if lockstep {
+        CongestionControl::Block
+    } else {
+        CongestionControl::Drop
+    };
     let command_pub = session
         .declare_publisher(keys.robot(id, RobotChannel::Command))
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(command_cc)
         .wait()
         .map_err(z)?;
     let telemetry_pub = session
@@ -113,102 +326,216 @@ fn main() -> Result<()> {
         .declare_token(keys.alive_agent(id))
         .wait()
         .map_err(z)?;
-    // The complete list of what this process reads: its own robot's keys only.
-    tracing::info!(robot = %id, role = ?agent.role(), "agent up; subscriptions: {sensors_key} {cmd_vel_key}");
+    // The complete list of what this process reads: its own robot's keys only (and the
+    // sim-server's liveliness).
+    tracing::info!(robot = %id, role = ?brain.agent.role(), "agent up; subscriptions: {sensors_key} {cmd_vel_key} {}", keys.alive_sim());
 
-    // The MPC runs in its own thread; the control loop hands it requests and installs plans.
-    let (req_tx, req_rx) = mpsc::channel::<MpcRequest>();
-    let (plan_tx, plan_rx) = mpsc::channel::<(f64, MpcPlan)>();
-    if let Some((model, settings)) = agent.mpc_setup() {
-        std::thread::Builder::new()
-            .name("mpc".into())
-            .spawn(move || {
-                let mut mpc = Mpc::new(model, settings);
-                for req in req_rx {
-                    let plan = mpc.solve(&req.input);
-                    if plan_tx.send((req.t_s, plan)).is_err() {
-                        break;
-                    }
-                }
-            })
-            .context("starting the MPC thread")?;
-    }
-    let lockstep = scenario.step_mode == StepMode::Lockstep;
     let mut bad = BadMessages::default();
     let mut answered = 0u64;
     let mut cmd_vel_timeouts = 0u64;
+    let mut stats = AgentStats::default();
+    let mut link = Link::default();
+    let mut last_tick: Option<u64> = None;
+    let mut last_frame_at: Option<Instant> = None;
     let cmd_vel_wait = Duration::from_secs_f64(scenario.lockstep_timeout_s / 2.0);
+    let stale_after = Duration::from_secs_f64((2.0 * scenario.stale_command_s).max(0.05));
+    let home = scenario.robot.home_q_rad;
     let reason = loop {
         if shutdown.requested() {
             break "interrupted".to_string();
         }
-        let ev = match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(ev) => ev,
-            Err(mpsc::RecvTimeoutError::Timeout) => continue,
+        let ev = match rx.recv_timeout(Duration::from_millis(5)) {
+            Ok(ev) => Some(ev),
+            Err(mpsc::RecvTimeoutError::Timeout) => None,
             Err(mpsc::RecvTimeoutError::Disconnected) => break "subscribers closed".to_string(),
         };
-        match ev {
-            Event::Bad(key, why) => bad.record(&key, &why),
-            Event::Window(w) => agent.on_window(w),
+        // Checked on every event, not only on silence: velocity windows may keep coming from a
+        // leader that is still reachable while the sim-server is not.
+        let stale_for = last_frame_at.map(|t| t.elapsed());
+        if !lockstep && !link.stale && stale_for.is_some_and(|d| d > stale_after) {
+            link.stale = true;
+            link.stale_events += 1;
+            let tick = last_tick.unwrap_or(0);
+            tracing::warn!(
+                last_tick = tick,
+                stale_ms = stale_for.unwrap_or_default().as_secs_f64() * 1e3,
+                count = link.stale_events,
+                "sensor data stale: robot made safe (damping)"
+            );
+            let safe = JointCommand {
+                robot: id,
+                tick,
+                mode: CommandMode::Damp,
+                tau_nm: Vec::new(),
+            };
+            let _ = command_pub.put(encode(&safe)).wait();
+        }
+        let Some(ev) = ev else { continue };
+        let mut frame = match ev {
+            Event::Bad(key, why) => {
+                bad.record(&key, &why);
+                continue;
+            }
+            Event::Window(w) => {
+                brain.on_window(w);
+                continue;
+            }
+            Event::SimAlive(up) => {
+                link.on_sim_alive(up);
+                continue;
+            }
             Event::Sim(SimToAgent::Shutdown { reason }) => break reason,
-            Event::Sim(SimToAgent::Sensors(frame)) => {
-                // Lockstep leader: hold the answer until a velocity window covers this tick.
-                let deadline = Instant::now() + cmd_vel_wait;
-                let mut pending_shutdown = None;
-                while agent.needs_cmd_vel(frame.tick) && pending_shutdown.is_none() {
-                    let now = Instant::now();
-                    if now >= deadline {
-                        cmd_vel_timeouts += 1;
-                        tracing::warn!(
-                            tick = frame.tick,
-                            "no velocity command for this tick: standing still"
-                        );
-                        break;
+            Event::Sim(SimToAgent::Sensors(frame)) => frame,
+        };
+        let mut pending_shutdown = None;
+        if !lockstep {
+            // Real time: answer only the newest frame that has arrived.
+            while let Ok(ev) = rx.try_recv() {
+                match ev {
+                    Event::Bad(key, why) => bad.record(&key, &why),
+                    Event::Window(w) => brain.on_window(w),
+                    Event::SimAlive(up) => link.on_sim_alive(up),
+                    Event::Sim(SimToAgent::Shutdown { reason }) => pending_shutdown = Some(reason),
+                    Event::Sim(SimToAgent::Sensors(newer)) => {
+                        link.skipped += 1;
+                        frame = newer;
                     }
-                    match rx.recv_timeout(deadline - now) {
-                        Ok(Event::Window(w)) => agent.on_window(w),
-                        Ok(Event::Bad(key, why)) => bad.record(&key, &why),
-                        Ok(Event::Sim(SimToAgent::Shutdown { reason })) => {
-                            pending_shutdown = Some(reason)
-                        }
-                        Ok(Event::Sim(SimToAgent::Sensors(newer))) => {
-                            tracing::warn!(
-                                tick = newer.tick,
-                                "sensor frame while waiting for a velocity command: dropped"
-                            );
-                        }
-                        Err(_) => {}
-                    }
-                }
-                if let Some(reason) = pending_shutdown {
-                    break reason;
-                }
-                if lockstep {
-                    // Deterministic: a plan is installed exactly at its due tick.
-                    if agent.plan_due(frame.tick).is_some() {
-                        let (t, plan) = plan_rx
-                            .recv_timeout(Duration::from_secs(10))
-                            .context("the MPC thread did not answer within 10 s")?;
-                        agent.install_plan(t, plan);
-                    }
-                } else {
-                    while let Ok((t, plan)) = plan_rx.try_recv() {
-                        agent.install_plan(t, plan);
-                    }
-                }
-                let out = agent.step(&frame);
-                if let Some(req) = out.mpc_request {
-                    req_tx.send(req).context("the MPC thread stopped")?;
-                }
-                command_pub.put(encode(&out.command)).wait().map_err(z)?;
-                answered += 1;
-                if let Some(t) = out.telemetry {
-                    let _ = telemetry_pub.put(encode(&t)).wait();
                 }
             }
         }
+        if let Some(reason) = pending_shutdown {
+            break reason;
+        }
+        let restart = match last_tick {
+            // The sim-server sent this tick again (this agent came up while it waited).
+            Some(t) if frame.tick == t && !link.sim_lost => {
+                link.skipped += 1;
+                continue;
+            }
+            Some(t) if frame.tick < t => Some("the tick went backwards: new episode"),
+            _ if link.sim_lost => Some("first frame from the sim-server after it came back"),
+            _ if link.stale => Some("sensor data back after being stale"),
+            None if frame.tick > 0 => Some("joined a running episode"),
+            _ => None,
+        };
+        if let Some(why) = restart {
+            let recover = (frame.tick > 0).then_some(&frame);
+            merge(&mut stats, brain.agent.stats());
+            brain = Brain::new(&scenario, id, recover)?;
+            let lying = brain.recovery.as_ref().is_some_and(|r| r.rise.is_some());
+            tracing::warn!(
+                tick = frame.tick,
+                lying,
+                stale_for_s = last_frame_at.map_or(0.0, |t| t.elapsed().as_secs_f64()),
+                stand_up_first = recover.is_some(),
+                "re-initialising from the current state: {why}"
+            );
+            link.reinits += 1;
+            link.sim_lost = false;
+            link.stale = false;
+        }
+        last_tick = Some(frame.tick);
+        last_frame_at = Some(Instant::now());
+
+        // Lockstep leader: hold the answer until a velocity window covers this tick.
+        let deadline = Instant::now() + cmd_vel_wait;
+        while brain.agent.needs_cmd_vel(frame.tick) && pending_shutdown.is_none() {
+            let now = Instant::now();
+            if now >= deadline {
+                cmd_vel_timeouts += 1;
+                tracing::warn!(
+                    tick = frame.tick,
+                    "no velocity command for this tick: standing still"
+                );
+                break;
+            }
+            match rx.recv_timeout(deadline - now) {
+                Ok(Event::Window(w)) => brain.on_window(w),
+                Ok(Event::Bad(key, why)) => bad.record(&key, &why),
+                Ok(Event::SimAlive(up)) => link.on_sim_alive(up),
+                Ok(Event::Sim(SimToAgent::Shutdown { reason })) => pending_shutdown = Some(reason),
+                // The same tick again (sent once more for an agent that just came up).
+                Ok(Event::Sim(SimToAgent::Sensors(newer))) if newer.tick == frame.tick => {
+                    link.skipped += 1;
+                }
+                Ok(Event::Sim(SimToAgent::Sensors(newer))) => {
+                    tracing::warn!(
+                        tick = newer.tick,
+                        "sensor frame while waiting for a velocity command: dropped"
+                    );
+                }
+                Err(_) => {}
+            }
+        }
+        if let Some(reason) = pending_shutdown {
+            break reason;
+        }
+        let rise = match &mut brain.recovery {
+            Some(r) => r.rise_torques(&frame, &scenario),
+            None => None,
+        };
+        if let Some(r) = brain.recovery.as_ref().filter(|r| r.rise.is_none()) {
+            let t = frame.sim_time_s - r.since;
+            if t >= RECOVER_MAX_S || (t >= RECOVER_MIN_S && stood_up(&frame, &home)) {
+                tracing::warn!(
+                    tick = frame.tick,
+                    stood_s = t,
+                    standing = stood_up(&frame, &home),
+                    height_m = frame.ground_truth.pos_m[2],
+                    "stood up: walking again"
+                );
+                if let Some(r) = brain.recovery.take() {
+                    merge(&mut stats, r.stand.stats());
+                }
+            }
+        }
+        if let Some(tau_nm) = rise {
+            let rise_cmd = JointCommand {
+                robot: id,
+                tick: frame.tick,
+                mode: CommandMode::Torque,
+                tau_nm,
+            };
+            command_pub.put(encode(&rise_cmd)).wait().map_err(z)?;
+            answered += 1;
+            continue;
+        }
+        let out = match &mut brain.recovery {
+            Some(r) => r.stand.step(&frame),
+            None => {
+                if lockstep {
+                    // Deterministic: a plan is installed exactly at its due tick.
+                    if brain.agent.plan_due(frame.tick).is_some() {
+                        let (t, plan) = brain
+                            .plan_rx
+                            .recv_timeout(Duration::from_secs(10))
+                            .context("the MPC thread did not answer within 10 s")?;
+                        brain.agent.install_plan(t, plan);
+                    }
+                } else {
+                    while let Ok((t, plan)) = brain.plan_rx.try_recv() {
+                        brain.agent.install_plan(t, plan);
+                    }
+                }
+                brain.agent.step(&frame)
+            }
+        };
+        if let Some(req) = out.mpc_request {
+            if let Some(tx) = &brain.req_tx {
+                tx.send(req).context("the MPC thread stopped")?;
+            }
+        }
+        command_pub.put(encode(&out.command)).wait().map_err(z)?;
+        answered += 1;
+        if let Some(t) = out.telemetry {
+            let _ = telemetry_pub.put(encode(&t)).wait();
+        }
     };
-    let st = agent.stats();
+    merge(&mut stats, brain.agent.stats());
+    if let Some(r) = &brain.recovery {
+        merge(&mut stats, r.stand.stats());
+    }
+    let st = stats;
     let mut margins = st.zmp_margins_m.clone();
     margins.sort_by(f64::total_cmp);
     let mut solve = st.solve_ms.clone();
@@ -242,6 +569,9 @@ fn main() -> Result<()> {
         answered,
         bad = bad.count(),
         cmd_vel_timeouts,
+        stale_sensor_events = link.stale_events,
+        reinits = link.reinits,
+        skipped_frames = link.skipped,
         "agent stopping: {reason}"
     );
     std::thread::sleep(Duration::from_millis(200));

@@ -144,6 +144,16 @@ fn main() -> Result<()> {
                     tracing::info!(tick = c.tick, "run finished");
                     finished = true;
                 }
+                // A sim-server that restarted (waiting again, or far behind the tick reached):
+                // a new episode, whose windows start from its tick.
+                Event::Clock(c)
+                    if c.state == RunState::Waiting || c.tick + LOOKAHEAD_TICKS < tick =>
+                {
+                    if c.tick != tick {
+                        tracing::info!(from = tick, to = c.tick, "new episode: clock restarted");
+                    }
+                    tick = c.tick;
+                }
                 Event::Clock(c) => tick = tick.max(c.tick),
                 Event::Keys(k) => {
                     teleop_cmd = apply_keys(teleop_cmd, &k);

@@ -57,6 +57,16 @@ struct RobotSlot {
     live: bool,
     last: Option<(JointCommand, Instant)>,
     pending: Option<JointCommand>,
+    /// Tick at which the agent's liveliness token disappeared, until the robot is first damped.
+    lost_at: Option<u64>,
+    /// Tick at which the agent came (back) up mid-run, until its first command.
+    rejoined_at: Option<u64>,
+    /// Lockstep: publish this tick's frame again (the agent came up after it went out).
+    resend: bool,
+    /// Real time: the robot is damped for stale commands since this tick.
+    stale_since: Option<u64>,
+    /// Whether any command of this robot was ever applied.
+    commanded: bool,
 }
 
 /// Runs the scenario until its duration, a shutdown request, or a startup failure.
@@ -154,6 +164,12 @@ pub fn run(
     drop(tx);
 
     let block = CongestionControl::Block;
+    // Lockstep must not lose a frame; in real time a frame that cannot go out (a cut link) is
+    // dropped rather than stalling the clock of every robot.
+    let per_tick = match scenario.step_mode {
+        StepMode::Lockstep => CongestionControl::Block,
+        StepMode::RealTime => CongestionControl::Drop,
+    };
     let mut sensor_pubs = Vec::new();
     let mut truth_pubs = Vec::new();
     let mut slots = Vec::new();
@@ -161,7 +177,7 @@ pub fn run(
         sensor_pubs.push(
             session
                 .declare_publisher(keys.robot(id, RobotChannel::Sensors))
-                .congestion_control(block)
+                .congestion_control(per_tick)
                 .wait()
                 .map_err(z)?,
         );
@@ -181,12 +197,17 @@ pub fn run(
             live: false,
             last: None,
             pending: None,
+            lost_at: None,
+            rejoined_at: None,
+            resend: false,
+            stale_since: None,
+            commanded: false,
         });
     }
     let index: HashMap<RobotId, usize> = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
     let clock_pub = session
         .declare_publisher(keys.clock())
-        .congestion_control(block)
+        .congestion_control(per_tick)
         .wait()
         .map_err(z)?;
     let payload_pub = session
@@ -232,7 +253,8 @@ pub fn run(
                       slots: &mut Vec<RobotSlot>,
                       leader_live: &mut bool,
                       human: &mut std::collections::VecDeque<VelocityWindow>,
-                      tick: u64| match event {
+                      tick: u64,
+                      running: bool| match event {
         Event::HumanWindow(w) => {
             human.push_back(w);
             while human.len() > 4096 || human.front().is_some_and(|f| f.until_tick + 2000 < tick) {
@@ -241,10 +263,23 @@ pub fn run(
         }
         Event::Command(id, c) => {
             if let Some(&i) = index.get(&id) {
-                if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
-                    slots[i].pending = Some(c.clone());
+                let s = &mut slots[i];
+                let answers = scenario.step_mode == StepMode::RealTime || c.tick == tick;
+                if answers && running {
+                    if let Some(since) = s.rejoined_at.take() {
+                        tracing::warn!(
+                            robot = %id,
+                            rejoined_tick = since,
+                            tick,
+                            command_tick = c.tick,
+                            "robot commanded again after its agent rejoined"
+                        );
+                    }
                 }
-                slots[i].last = Some((c, Instant::now()));
+                if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
+                    s.pending = Some(c.clone());
+                }
+                s.last = Some((c, Instant::now()));
             } else {
                 unattributed.record(
                     &keys.robot(id, RobotChannel::Command),
@@ -261,10 +296,29 @@ pub fn run(
         }
         Event::AgentAlive(id, up) => {
             if let Some(&i) = index.get(&id) {
-                if slots[i].live != up {
-                    tracing::info!(robot = %id, "agent {}", if up { "up" } else { "gone" });
+                let s = &mut slots[i];
+                if s.live != up {
+                    match (up, running) {
+                        (true, false) => tracing::info!(robot = %id, "agent up"),
+                        (false, false) => {
+                            tracing::warn!(robot = %id, "agent gone before the start")
+                        }
+                        (true, true) => {
+                            tracing::warn!(robot = %id, tick, "agent rejoined");
+                            s.rejoined_at = Some(tick);
+                            s.resend = true;
+                        }
+                        (false, true) => {
+                            tracing::warn!(robot = %id, tick, "agent liveliness lost");
+                            s.lost_at = Some(tick);
+                            s.rejoined_at = None;
+                            // Never hold a dead agent's torques, nor apply them to its successor.
+                            s.last = None;
+                            s.pending = None;
+                        }
+                    }
                 }
-                slots[i].live = up;
+                s.live = up;
             }
         }
         Event::LeaderAlive(up) => *leader_live = up,
@@ -304,7 +358,14 @@ pub fn run(
         }
         let _ = clock_pub.put(encode(&clock(0, RunState::Waiting))).wait();
         if let Ok(ev) = rx.recv_timeout(Duration::from_millis(100)) {
-            handle(ev, &mut slots, &mut leader_live, &mut human_windows, 0);
+            handle(
+                ev,
+                &mut slots,
+                &mut leader_live,
+                &mut human_windows,
+                0,
+                false,
+            );
         }
     }
 
@@ -313,6 +374,8 @@ pub fn run(
     let timeout = Duration::from_secs_f64(scenario.lockstep_timeout_s);
     let stale = Duration::from_secs_f64(scenario.stale_command_s);
     let period = Duration::from_secs_f64(scenario.control_dt_s);
+    let stale_ticks = (scenario.stale_command_s / scenario.control_dt_s).ceil() as u64;
+    let mut max_wait = Duration::ZERO;
     let mut next_wall = Instant::now();
     if stop_reason.is_none() {
         tracing::info!(total_ticks = total, mode = ?scenario.step_mode, "running");
@@ -333,10 +396,29 @@ pub fn run(
             }
             match scenario.step_mode {
                 StepMode::Lockstep => {
-                    let deadline = Instant::now() + timeout;
+                    let tick_start = Instant::now();
+                    let deadline = tick_start + timeout;
                     loop {
                         while let Ok(ev) = rx.try_recv() {
-                            handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
+                            handle(
+                                ev,
+                                &mut slots,
+                                &mut leader_live,
+                                &mut human_windows,
+                                tick,
+                                true,
+                            );
+                        }
+                        // An agent that came up after this tick's frame went out gets it again
+                        // (its subscriber is declared before its token, so it is in place now).
+                        for (i, s) in slots.iter_mut().enumerate() {
+                            if std::mem::take(&mut s.resend) {
+                                let frame = world.sensor_frame(i, tick);
+                                sensor_pubs[i]
+                                    .put(encode(&SimToAgent::Sensors(frame)))
+                                    .wait()
+                                    .map_err(z)?;
+                            }
                         }
                         let human_ready = !has_human
                             || !leader_live
@@ -349,9 +431,18 @@ pub fn run(
                             break;
                         }
                         if let Ok(ev) = rx.recv_timeout(deadline - now) {
-                            handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
+                            handle(
+                                ev,
+                                &mut slots,
+                                &mut leader_live,
+                                &mut human_windows,
+                                tick,
+                                true,
+                            );
                         }
                     }
+                    let waited = tick_start.elapsed();
+                    max_wait = max_wait.max(waited);
                     for (i, s) in slots.iter_mut().enumerate() {
                         match s.pending.take() {
                             Some(c) => apply(&mut world, i, s, &c),
@@ -363,10 +454,7 @@ pub fn run(
                                         let c = c.clone();
                                         apply(&mut world, i, s, &c)
                                     }
-                                    _ => {
-                                        world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
-                                        s.stats.damped_ticks += 1;
-                                    }
+                                    _ => damp(&mut world, i, s, tick, scenario, waited),
                                 }
                             }
                         }
@@ -380,25 +468,73 @@ pub fn run(
                             break;
                         }
                         if let Ok(ev) = rx.recv_timeout(next_wall - now) {
-                            handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
+                            handle(
+                                ev,
+                                &mut slots,
+                                &mut leader_live,
+                                &mut human_windows,
+                                tick,
+                                true,
+                            );
                         }
                     }
                     while let Ok(ev) = rx.try_recv() {
-                        handle(ev, &mut slots, &mut leader_live, &mut human_windows, tick);
+                        handle(
+                            ev,
+                            &mut slots,
+                            &mut leader_live,
+                            &mut human_windows,
+                            tick,
+                            true,
+                        );
                     }
                     let now = Instant::now();
                     for (i, s) in slots.iter_mut().enumerate() {
+                        s.resend = false;
+                        // Fresh: received within `stale_command_s` of wall time and computed from
+                        // a frame at most that much simulated time old (a burst of commands
+                        // queued behind a cut link is not fresh).
+                        let fresh = s.live
+                            && s.last.as_ref().is_some_and(|(c, at)| {
+                                now.duration_since(*at) <= stale
+                                    && tick.saturating_sub(c.tick) <= stale_ticks
+                            });
                         match s.last.clone() {
-                            Some((c, at)) if now.duration_since(at) <= stale && s.live => {
+                            Some((c, _)) if fresh => {
+                                if let Some(since) = s.stale_since.take() {
+                                    let pos = world.base_pose(i).pos_m;
+                                    tracing::warn!(
+                                        robot = %s.id,
+                                        tick,
+                                        stale_since = since,
+                                        stale_ticks = tick - since,
+                                        x_m = pos[0],
+                                        y_m = pos[1],
+                                        z_m = pos[2],
+                                        "commands fresh again: robot driven by its agent"
+                                    );
+                                }
                                 if c.tick != tick {
                                     s.stats.missed_ticks += 1;
                                 }
                                 apply(&mut world, i, s, &c)
                             }
-                            _ => {
+                            last => {
+                                if s.stale_since.is_none() && s.commanded {
+                                    let pos = world.base_pose(i).pos_m;
+                                    tracing::warn!(
+                                        robot = %s.id,
+                                        tick,
+                                        last_command_tick = last.map(|(c, _)| c.tick),
+                                        live = s.live,
+                                        x_m = pos[0],
+                                        y_m = pos[1],
+                                        "commands stale: damping"
+                                    );
+                                    s.stale_since = Some(tick);
+                                }
                                 s.stats.missed_ticks += 1;
-                                world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
-                                s.stats.damped_ticks += 1;
+                                damp(&mut world, i, s, tick, scenario, Duration::ZERO);
                             }
                         }
                     }
@@ -506,6 +642,7 @@ pub fn run(
         ticks,
         sim_time_s = report.sim_time_s,
         wall_time_s = wall,
+        max_lockstep_wait_ms = max_wait.as_secs_f64() * 1e3,
         steps_per_s = report.physics_steps as f64 / wall.max(1e-9),
         live_agents = ?live,
         "finished: {reason}"
@@ -513,7 +650,35 @@ pub fn run(
     Ok(RunOutput { report, snapshots })
 }
 
+/// Puts robot `i` in damping mode for this tick. The first damped tick after its agent's
+/// liveliness was lost is logged with the detection latency (ticks and simulated seconds from
+/// the loss) and the wall time the tick waited.
+fn damp(
+    world: &mut World,
+    i: usize,
+    s: &mut RobotSlot,
+    tick: u64,
+    scenario: &Scenario,
+    waited: Duration,
+) {
+    world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
+    s.stats.damped_ticks += 1;
+    if let Some(lost) = s.lost_at.take() {
+        let ticks = tick.saturating_sub(lost);
+        tracing::warn!(
+            robot = %s.id,
+            lost_tick = lost,
+            damped_tick = tick,
+            latency_ticks = ticks,
+            latency_s = ticks as f64 * scenario.control_dt_s,
+            tick_wait_ms = waited.as_secs_f64() * 1e3,
+            "robot damped after its agent was lost"
+        );
+    }
+}
+
 fn apply(world: &mut World, i: usize, s: &mut RobotSlot, c: &JointCommand) {
+    s.commanded = true;
     match c.mode {
         CommandMode::Torque => world.set_torques(i, &c.tau_nm),
         CommandMode::Damp => {

@@ -89,3 +89,321 @@ pub fn robots(metrics: &Value) -> Result<Vec<Value>> {
 pub fn log(out: &Path, name: &str) -> String {
     std::fs::read_to_string(out.join("logs").join(format!("{name}.log"))).unwrap_or_default()
 }
+
+/// A child process started by a test, with its stdout and stderr in a log file. Dropping it
+/// kills it (SIGKILL) and reaps it, so a failing test leaves no process behind.
+pub struct Proc {
+    /// Name used in messages and for the log file.
+    pub name: String,
+    /// The log file (stdout and stderr).
+    pub log: PathBuf,
+    child: std::process::Child,
+    status: Option<std::process::ExitStatus>,
+}
+
+impl Proc {
+    /// Starts `program args…` with output to `<log_dir>/<name>.log`; inside network namespace
+    /// `netns` when given (`ip netns exec` execs the program, so the pid is the program's).
+    pub fn spawn(
+        name: &str,
+        program: &Path,
+        args: &[String],
+        netns: Option<&str>,
+        log_dir: &Path,
+    ) -> Result<Self> {
+        std::fs::create_dir_all(log_dir)?;
+        let log = log_dir.join(format!("{name}.log"));
+        let file = std::fs::File::create(&log).with_context(|| format!("{}", log.display()))?;
+        let mut cmd = match netns {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(program);
+                c
+            }
+            None => Command::new(program),
+        };
+        let child = cmd
+            .args(args)
+            .stdin(std::process::Stdio::null())
+            .stdout(file.try_clone()?)
+            .stderr(file)
+            .spawn()
+            .with_context(|| format!("starting {}", program.display()))?;
+        Ok(Self {
+            name: name.to_string(),
+            log,
+            child,
+            status: None,
+        })
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether it is still running.
+    pub fn running(&mut self) -> bool {
+        if self.status.is_none() {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                self.status = Some(s);
+            }
+        }
+        self.status.is_none()
+    }
+
+    /// Its exit code once it has exited (None: still running, or killed by a signal).
+    pub fn exit_code(&mut self) -> Option<i32> {
+        self.running();
+        self.status.and_then(|s| s.code())
+    }
+
+    /// SIGKILL, then reap.
+    pub fn kill(&mut self) {
+        if self.running() {
+            let _ = self.child.kill();
+            if let Ok(s) = self.child.wait() {
+                self.status = Some(s);
+            }
+        }
+    }
+
+    /// SIGTERM (a clean stop: the binaries flush their logs and exit).
+    pub fn terminate(&mut self) {
+        if self.running() {
+            let _ = Command::new("kill")
+                .args(["-TERM", &self.pid().to_string()])
+                .status();
+        }
+    }
+
+    /// Waits up to `timeout` for it to exit; returns whether it did.
+    pub fn wait_exit(&mut self, timeout: std::time::Duration) -> bool {
+        let end = std::time::Instant::now() + timeout;
+        while self.running() {
+            if std::time::Instant::now() > end {
+                return false;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        true
+    }
+
+    /// The log so far.
+    pub fn log_text(&self) -> String {
+        std::fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    /// The log's lines containing `needle`.
+    pub fn log_lines(&self, needle: &str) -> Vec<String> {
+        self.log_text()
+            .lines()
+            .filter(|l| l.contains(needle))
+            .map(str::to_string)
+            .collect()
+    }
+
+    /// Waits up to `timeout` for a log line containing `needle`; returns it.
+    pub fn wait_for_log(&self, needle: &str, timeout: std::time::Duration) -> Option<String> {
+        let end = std::time::Instant::now() + timeout;
+        loop {
+            if let Some(l) = self.log_lines(needle).into_iter().next() {
+                return Some(l);
+            }
+            if std::time::Instant::now() > end {
+                return None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// The value of a `key=value` field in a log line (tracing's format), as text.
+pub fn field<'a>(line: &'a str, key: &str) -> Option<&'a str> {
+    let pat = format!(" {key}=");
+    let start = line.find(&pat)? + pat.len();
+    let rest = &line[start..];
+    Some(rest.split_whitespace().next().unwrap_or(""))
+}
+
+/// A numeric `key=value` field of a log line.
+pub fn field_f64(line: &str, key: &str) -> Option<f64> {
+    field(line, key)?.trim_matches('"').parse().ok()
+}
+
+/// A free TCP port on loopback (bound then released).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free loopback port")
+}
+
+/// Writes the Zenoh configuration of the fault tests: explicit TCP endpoints only (multicast and
+/// gossip scouting off), fast reconnection to the configured endpoints (100 ms, backing off to
+/// 500 ms) so that a restarted sim-server is found again quickly, and Zenoh's default 10 s lease
+/// (4 keep-alives per lease), which a 2 s link cut stays well inside.
+pub fn write_zenoh_config(dir: &Path) -> PathBuf {
+    let path = dir.join("zenoh.json5");
+    std::fs::write(
+        &path,
+        r#"{
+  scouting: { multicast: { enabled: false }, gossip: { enabled: false } },
+  connect: { retry: { period_init_ms: 100, period_max_ms: 500, period_increase_factor: 2 } },
+  transport: { link: { tx: { lease: 10000, keep_alive: 4 } } },
+}
+"#,
+    )
+    .expect("writing the zenoh config");
+    path
+}
+
+/// Whether network namespaces can be made here (root and a working `ip netns`); the reason
+/// when not.
+pub fn netns_unavailable() -> Option<String> {
+    let uid = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("Uid:"))
+                .and_then(|l| l.split_whitespace().nth(1).map(str::to_string))
+        })
+        .unwrap_or_default();
+    if uid != "0" {
+        return Some(format!("not root (uid {uid:?})"));
+    }
+    let probe = format!("pacc-probe-{}", std::process::id());
+    let ok = Command::new("ip")
+        .args(["netns", "add", &probe])
+        .output()
+        .map(|o| o.status.success())
+        .unwrap_or(false);
+    let _ = Command::new("ip").args(["netns", "del", &probe]).output();
+    (!ok).then(|| "`ip netns add` does not work here".to_string())
+}
+
+fn ip(args: &[&str]) -> Result<()> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .context("running ip")?;
+    if !out.status.success() {
+        bail!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    Ok(())
+}
+
+/// A small "multi-host" network made of network namespaces: one hub namespace (sim-server,
+/// leader) and one namespace per agent, each agent joined to the hub by its own veth pair on
+/// subnet `10.77.<i+1>.0/24` (hub side `.1`, agent side `.2`). Addresses exist only inside the
+/// namespaces. Dropping it deletes the namespaces (and with them the veth pairs).
+pub struct NetLab {
+    /// The hub namespace.
+    pub hub: String,
+    /// One namespace per agent.
+    pub agents: Vec<String>,
+    /// The agent-side veth of each agent.
+    pub agent_links: Vec<String>,
+}
+
+impl NetLab {
+    /// Creates the namespaces and links; `tag` (a short word) keeps concurrent labs apart.
+    pub fn new(tag: &str, n_agents: usize) -> Result<Self> {
+        Self::clean_stale();
+        let pid = std::process::id();
+        let mut lab = Self {
+            hub: format!("pacc-t-{pid}-{tag}-hub"),
+            agents: Vec::new(),
+            agent_links: Vec::new(),
+        };
+        ip(&["netns", "add", &lab.hub])?;
+        ip(&["-n", &lab.hub, "link", "set", "lo", "up"])?;
+        for i in 0..n_agents {
+            let ns = format!("pacc-t-{pid}-{tag}-a{i}");
+            ip(&["netns", "add", &ns])?;
+            lab.agents.push(ns.clone());
+            ip(&["-n", &ns, "link", "set", "lo", "up"])?;
+            // Interface names: at most 15 characters, unique while being created.
+            let short = format!("{}{}", &tag[..tag.len().min(2)], pid % 100_000);
+            let (hub_if, agent_if) = (format!("h{short}x{i}"), format!("a{short}x{i}"));
+            ip(&[
+                "-n", &lab.hub, "link", "add", &hub_if, "type", "veth", "peer", "name", &agent_if,
+                "netns", &ns,
+            ])?;
+            ip(&[
+                "-n",
+                &lab.hub,
+                "addr",
+                "add",
+                &format!("10.77.{}.1/24", i + 1),
+                "dev",
+                &hub_if,
+            ])?;
+            ip(&["-n", &lab.hub, "link", "set", &hub_if, "up"])?;
+            ip(&[
+                "-n",
+                &ns,
+                "addr",
+                "add",
+                &format!("10.77.{}.2/24", i + 1),
+                "dev",
+                &agent_if,
+            ])?;
+            ip(&["-n", &ns, "link", "set", &agent_if, "up"])?;
+            lab.agent_links.push(agent_if);
+        }
+        Ok(lab)
+    }
+
+    /// The hub's address as seen from agent `i`.
+    pub fn hub_addr(&self, i: usize) -> String {
+        format!("10.77.{}.1", i + 1)
+    }
+
+    /// Puts agent `i`'s link down (`up = false`) or up again.
+    pub fn set_agent_link(&self, i: usize, up: bool) -> Result<()> {
+        ip(&[
+            "-n",
+            &self.agents[i],
+            "link",
+            "set",
+            &self.agent_links[i],
+            if up { "up" } else { "down" },
+        ])
+    }
+
+    /// Deletes namespaces left by earlier test processes that were killed before cleaning up.
+    fn clean_stale() {
+        let Ok(out) = Command::new("ip").args(["netns", "list"]).output() else {
+            return;
+        };
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            let name = line.split_whitespace().next().unwrap_or("");
+            let Some(rest) = name.strip_prefix("pacc-t-") else {
+                continue;
+            };
+            let pid = rest.split('-').next().unwrap_or("");
+            if !pid.is_empty() && !Path::new("/proc").join(pid).exists() {
+                let _ = Command::new("ip").args(["netns", "del", name]).output();
+            }
+        }
+    }
+}
+
+impl Drop for NetLab {
+    fn drop(&mut self) {
+        for ns in self.agents.iter().chain(std::iter::once(&self.hub)) {
+            let _ = Command::new("ip").args(["netns", "del", ns]).output();
+        }
+    }
+}
