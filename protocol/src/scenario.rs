@@ -788,7 +788,7 @@ impl Scenario {
     /// centroid, with one spoke to each hook. The layout must let every arm reach it: hooks
     /// apart, each arm pointing towards the centre (else the frame would run through the
     /// trunk and the arm would be pulled backwards), and not further than
-    /// [`MAX_SPOKE_M`] from it (a rope must be longer than the hook's horizontal distance).
+    /// [`MAX_SPOKE_M`] from it.
     fn validate_team_layout(&self) -> Result<(), ScenarioError> {
         let hooks: Vec<[f64; 3]> = self
             .robots
@@ -841,17 +841,6 @@ impl Scenario {
                          {MAX_SPOKE_M} m for a shared frame)"
                     ),
                 ));
-            }
-            if let Payload::Rope { rope_length_m, .. } = self.payload {
-                if rope_length_m <= dist {
-                    return Err(invalid(
-                        "payload.rope_length_m",
-                        format!(
-                            "{rope_length_m} (shorter than robots[{i}]'s hook distance \
-                             {dist:.2} m from the ropes' knot above the payload)"
-                        ),
-                    ));
-                }
             }
         }
         Ok(())
@@ -1073,12 +1062,6 @@ mass_kg = 10.5
             "x_m = -2.0, y_m = -7.0, yaw_rad = 1.5708",
         );
         assert_eq!(error_of(&far).0, "robots[2].start");
-        // Ropes too short to reach the knot.
-        let short = TEAM.replace(
-            "kind = \"rigid_bar\"\nmass_kg = 10.5",
-            "kind = \"rope\"\nmass_kg = 3.0\nrope_length_m = 0.3",
-        );
-        assert_eq!(error_of(&short).0, "payload.rope_length_m");
         // The human holds one end: one robot only.
         let human = TEAM
             .replace("role = \"leader\"", "role = \"follower\"")

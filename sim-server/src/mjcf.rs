@@ -377,19 +377,23 @@ pub const CIRCUIT_ROCKS_X_M: [f64; 2] = [0.5, 3.5];
 /// Rock height on the circuit.
 pub const CIRCUIT_ROCK_HEIGHT_M: f64 = 0.05;
 
-/// The two carriers of the payload: the first two robots, or the first robot and the human.
+/// The carriers of the payload: every robot in scenario order, the human first when it leads
+/// (validation allows the human with exactly one robot). Two carriers share a bar (or two
+/// ropes); three or more robots share a frame (or one rope each).
 pub fn carriers(s: &Scenario) -> Result<Vec<Carrier>, WorldError> {
     if s.payload == Payload::None {
         return Ok(Vec::new());
     }
     let mut c: Vec<Carrier> = s.robots.iter().map(|r| Carrier::Robot(r.id)).collect();
-    if s.leader.kind == pacc_protocol::scenario::LeaderKind::Human {
+    let human = s.leader.kind == pacc_protocol::scenario::LeaderKind::Human;
+    if human {
         c.insert(0, Carrier::Human);
     }
-    if c.len() != 2 {
+    if c.len() < 2 || (human && c.len() != 2) {
         return Err(WorldError::Unsupported(format!(
-            "a payload carried by {} carriers (two for now: robots, or a robot and the human)",
-            c.len()
+            "a payload carried by {} carriers{}",
+            c.len(),
+            if human { " with the human" } else { "" }
         )));
     }
     Ok(c)
@@ -463,6 +467,9 @@ fn payload_xml(
             (yaw / 2.0).cos(),
             (yaw / 2.0).sin()
         );
+    }
+    if carriers.len() > 2 {
+        return team_payload_xml(x, s, carriers, fit);
     }
     let a = carrier_point(s, carriers[0], default_len, fit);
     let b = carrier_point(s, carriers[1], default_len, fit);
@@ -563,6 +570,100 @@ fn payload_xml(
         eq.clear();
     }
     Some(format!("{eq}{tendons}"))
+}
+
+/// Radius of the payload frame's spokes.
+pub const FRAME_SPOKE_RADIUS_M: f64 = 0.02;
+
+/// Name of spoke `i` (hub → carrier `i`'s hook) of a frame shared by three or more robots.
+pub fn spoke_name(i: usize) -> String {
+    format!("payload_spoke{i}")
+}
+
+/// The payload of three or more robot carriers. Rigid: one body, a hub at the centroid of the
+/// (settled) hooks with a capsule spoke of `mass / N` to each hook, so that its centre of mass
+/// is the hub and, the hooks being at about one height, each arm carries an equal share; a ball
+/// joint (`connect` equality) at every hook. Rope: the box hangs below the hooks' centroid on
+/// one rope per hook.
+fn team_payload_xml(
+    x: &mut String,
+    s: &Scenario,
+    carriers: &[Carrier],
+    fit: Option<&Fit>,
+) -> Option<String> {
+    let points: Vec<[f64; 3]> = carriers
+        .iter()
+        .map(|c| carrier_point(s, *c, 1.0, fit))
+        .collect();
+    let n = points.len() as f64;
+    let hub = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
+    let site_of = |c: &Carrier| match c {
+        Carrier::Robot(id) => Names::new(RobotId(*id)).hook(),
+        Carrier::Human => format!("{HUMAN_HAND}_site"),
+    };
+    let mut out = String::new();
+    match &s.payload {
+        Payload::None => return None,
+        Payload::RigidBar { mass_kg, .. } => {
+            let share = mass_kg / n;
+            let _ = write!(
+                x,
+                r#"<body name="{PAYLOAD}" pos="{}"><freejoint name="payload_root"/>"#,
+                v3(hub)
+            );
+            for (i, p) in points.iter().enumerate() {
+                let r = [p[0] - hub[0], p[1] - hub[1], p[2] - hub[2]];
+                let _ = write!(
+                    x,
+                    r#"<geom name="{}" type="capsule" size="{FRAME_SPOKE_RADIUS_M}" fromto="0 0 0 {}" mass="{share}" contype="1" conaffinity="0" rgba="0.55 0.35 0.2 1"/><site name="payload_end{i}" pos="{}" size="0.01"/>"#,
+                    spoke_name(i),
+                    v3(r),
+                    v3(r)
+                );
+            }
+            let _ = writeln!(x, "</body>");
+            out.push_str("<equality>\n");
+            for (i, c) in carriers.iter().enumerate() {
+                let _ = writeln!(
+                    out,
+                    r#"<connect name="{}" site1="{}" site2="payload_end{i}"/>"#,
+                    hook_eq_name(i),
+                    site_of(c)
+                );
+            }
+            out.push_str("</equality>\n");
+        }
+        Payload::Rope {
+            mass_kg,
+            rope_length_m,
+        } => {
+            // Hang the box where every rope is just short of taut; ropes shorter than a hook's
+            // reach start taut and pull the arms inwards (as the two-carrier rope does).
+            let reach = points
+                .iter()
+                .map(|p| (p[0] - hub[0]).hypot(p[1] - hub[1]))
+                .fold(0.0, f64::max);
+            let sag = (rope_length_m.powi(2) - reach.powi(2)).max(0.0).sqrt() * 0.95;
+            let low = points.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+            let mid = [hub[0], hub[1], low.min(hub[2]) - sag];
+            let _ = writeln!(
+                x,
+                r#"<body name="{PAYLOAD}" pos="{}"><freejoint name="payload_root"/><geom name="payload_geom" type="box" size="0.06 0.06 0.04" mass="{mass_kg}" contype="1" conaffinity="0" rgba="0.55 0.35 0.2 1"/><site name="payload_top" pos="0 0 0.04" size="0.01"/></body>"#,
+                v3(mid)
+            );
+            out.push_str("<tendon>\n");
+            for (i, c) in carriers.iter().enumerate() {
+                let _ = writeln!(
+                    out,
+                    r#"<spatial name="{}" limited="true" range="0 {rope_length_m}" width="0.004" rgba="0.8 0.8 0.7 1"><site site="{}"/><site site="payload_top"/></spatial>"#,
+                    rope_name(i),
+                    site_of(c)
+                );
+            }
+            out.push_str("</tendon>\n");
+        }
+    }
+    Some(out)
 }
 
 /// Deterministic pseudo-random numbers for the rock field (xorshift64*).
@@ -752,6 +853,54 @@ mod tests {
         .unwrap();
         assert_eq!(rope.matches("<spatial").count(), 2);
         assert!(rope.contains(r#"range="0 0.3""#));
+    }
+
+    fn team(payload: &str) -> Scenario {
+        Scenario::from_toml(&format!(
+            "name = \"t\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = -2.0, y_m = 0.5 }}\n[[robots]]\nid = 2\nrole = \"follower\"\nstart = {{ x_m = -2.0, y_m = -0.5 }}\n[payload]\n{payload}\n"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn three_robots_share_one_frame_centred_on_the_hooks() {
+        let s = team("kind = \"rigid_bar\"\nmass_kg = 10.5");
+        assert_eq!(carriers(&s).unwrap().len(), 3);
+        let xml = world_xml(&s, None).unwrap();
+        for (i, id) in [0, 1, 2].iter().enumerate() {
+            assert!(
+                xml.contains(&format!(
+                    r#"<connect name="hook{i}" site1="r{id}_hook" site2="payload_end{i}"/>"#
+                )),
+                "{xml}"
+            );
+            assert!(xml.contains(&format!(r#"name="payload_spoke{i}""#)));
+        }
+        assert_eq!(xml.matches(r#"mass="3.5""#).count(), 3, "equal shares");
+        assert_eq!(
+            xml.matches("<body name=\"payload\"").count(),
+            1,
+            "one payload"
+        );
+        // The hub is the centroid of the three hooks: the spoke vectors sum to zero.
+        let hooks: Vec<[f64; 3]> = s
+            .robots
+            .iter()
+            .map(|r| hook_world(r, &s.robot, &s.arm))
+            .collect();
+        let hub = [0, 1, 2].map(|k| hooks.iter().map(|h| h[k]).sum::<f64>() / 3.0);
+        assert!(xml.contains(&format!(r#"<body name="payload" pos="{}">"#, v3(hub))));
+        // The settling world hangs the same share on each hook and has no payload body.
+        let settle = settling_xml(&s).unwrap();
+        assert_eq!(settle.matches(r#"mass="3.5""#).count(), 3);
+        assert!(!settle.contains("payload_root"));
+        // Ropes: one per robot.
+        let rope = world_xml(
+            &team("kind = \"rope\"\nmass_kg = 3.0\nrope_length_m = 1.0"),
+            None,
+        )
+        .unwrap();
+        assert_eq!(rope.matches("<spatial").count(), 3);
     }
 
     #[test]

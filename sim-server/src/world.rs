@@ -75,7 +75,8 @@ pub struct BasePose {
 #[derive(Debug, Clone)]
 struct PayloadHandles {
     body: usize,
-    geom: usize,
+    /// Every geom of the payload body (a bar, a box, or a frame's spokes).
+    geoms: Vec<usize>,
     /// (carrier, equality id) of each hook.
     hooks: Vec<(Carrier, usize)>,
     /// Mocap index of the human's hand.
@@ -330,7 +331,12 @@ fn payload_handles(
             .ok_or(BuildError::Missing(name.to_string()))
     };
     let body = find(MjtObjBase::mjOBJ_BODY, PAYLOAD)?;
-    let geom = find(MjtObjBase::mjOBJ_GEOM, "payload_geom")?;
+    let geoms: Vec<usize> = (0..model.ffi().ngeom as usize)
+        .filter(|g| model.geom_bodyid()[*g] as usize == body)
+        .collect();
+    if geoms.is_empty() {
+        return Err(BuildError::Missing(format!("a geom of body {PAYLOAD:?}")));
+    }
     let mut hooks = Vec::new();
     for (i, c) in cs.iter().enumerate() {
         if let Some(eq) = model.name_to_id(MjtObjBase::mjOBJ_EQUALITY, &hook_eq_name(i)) {
@@ -355,7 +361,7 @@ fn payload_handles(
     };
     Ok(Some(PayloadHandles {
         body,
-        geom,
+        geoms,
         hooks,
         hand_mocap,
         hand,
@@ -426,34 +432,43 @@ impl World {
             .collect()
     }
 
-    /// The payload's state, if there is one.
+    /// The payload's state, if there is one: the lowest point over every geom of the payload
+    /// body, and whether any of them touches the ground or the terrain.
     pub fn payload_state(&self) -> Option<PayloadState> {
         let p = self.payload.as_ref()?;
         let pos = self.data.xpos()[p.body];
-        let gp = self.data.geom_xpos()[p.geom];
-        let gm = self.data.geom_xmat()[p.geom];
-        let size = self.data.model().geom_size()[p.geom];
         let d = self.data.ffi();
         // SAFETY: `contact` holds `ncon` initialized entries after mj_step / mj_forward.
         let contacts = unsafe { std::slice::from_raw_parts(d.contact, d.ncon.max(0) as usize) };
         let touching = contacts.iter().any(|c| {
             let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
-            (a == p.geom && self.floor_geoms.contains(&b))
-                || (b == p.geom && self.floor_geoms.contains(&a))
+            (p.geoms.contains(&a) && self.floor_geoms.contains(&b))
+                || (p.geoms.contains(&b) && self.floor_geoms.contains(&a))
         });
-        // Lowest point: a capsule's lower end minus its radius; a box's lowest corner.
-        let bottom = match self.data.model().geom_type()[p.geom] {
-            MjtGeomBase::mjGEOM_CAPSULE => gp[2] - (gm[8] * size[1]).abs() - size[0],
-            _ => {
-                let half = (0..3).map(|i| (gm[6 + i] * size[i]).abs()).sum::<f64>();
-                gp[2] - half
-            }
-        };
+        let bottom = p
+            .geoms
+            .iter()
+            .map(|g| self.geom_bottom_z(*g))
+            .fold(f64::INFINITY, f64::min);
         Some(PayloadState {
             pos_m: pos,
             bottom_z_m: bottom,
             touching_ground: touching,
         })
+    }
+
+    /// Lowest point of geom `g`: a capsule's lower end minus its radius; a box's lowest corner.
+    fn geom_bottom_z(&self, g: usize) -> f64 {
+        let gp = self.data.geom_xpos()[g];
+        let gm = self.data.geom_xmat()[g];
+        let size = self.data.model().geom_size()[g];
+        match self.data.model().geom_type()[g] {
+            MjtGeomBase::mjGEOM_CAPSULE => gp[2] - (gm[8] * size[1]).abs() - size[0],
+            _ => {
+                let half = (0..3).map(|i| (gm[6 + i] * size[i]).abs()).sum::<f64>();
+                gp[2] - half
+            }
+        }
     }
 
     /// Moves the human's hand by one control tick with velocity (vx, vy, yaw rate) in its own
@@ -633,4 +648,77 @@ fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHan
             touch,
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Holds every robot at its home pose with a stiff joint PD for `seconds`.
+    fn stand_for(world: &mut World, scenario: &Scenario, seconds: f64) {
+        let home = scenario.robot.home_q_rad;
+        let ticks = (seconds / scenario.control_dt_s) as u64;
+        for tick in 0..ticks {
+            for i in 0..scenario.robots.len() {
+                let f = world.sensor_frame(i, tick);
+                let tau: Vec<f64> = (0..12)
+                    .map(|j| {
+                        150.0 * (home[j % 3] - f.leg_q_rad[j]) - 4.0 * f.leg_dq_rad_s[j]
+                            + if j % 3 == 2 { 12.0 } else { 0.0 }
+                    })
+                    .collect();
+                world.set_torques(i, &tau);
+            }
+            world.step_tick();
+        }
+    }
+
+    /// Leader at the origin (arm back), followers at (x, ±y) (arms front).
+    fn team(x: f64, y: f64, payload: &str) -> Scenario {
+        Scenario::from_toml(&format!(
+            "name = \"team\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = {y} }}\n[[robots]]\nid = 2\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = -{y} }}\n[payload]\n{payload}\n"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn three_hooks_share_the_frame_weight_equally() {
+        let s = team(-2.04, 0.5, "kind = \"rigid_bar\"\nmass_kg = 10.5");
+        let mut w = World::new(&s).unwrap();
+        // The fitted frame starts at rest in its loaded equilibrium.
+        let p0 = w.payload_state().unwrap();
+        stand_for(&mut w, &s, 2.0);
+        let f = w.hook_forces();
+        assert_eq!(f.len(), 3);
+        let fz: f64 = f.iter().map(|(_, f)| f[2]).sum();
+        assert!((fz + 10.5 * 9.81).abs() < 3.0, "Σ fz = {fz}: {f:?}");
+        for (c, fi) in &f {
+            assert!(
+                (fi[2] + 3.5 * 9.81).abs() < 6.0,
+                "{c:?} carries {} N: {f:?}",
+                -fi[2]
+            );
+        }
+        let p = w.payload_state().unwrap();
+        assert!(!p.touching_ground && p.bottom_z_m > 0.1, "{p:?}");
+        // The hub stays the frame's centre, between the followers and behind the leader.
+        assert!(
+            p.pos_m[1].abs() < 0.02 && (p.pos_m[0] - p0.pos_m[0]).abs() < 0.05,
+            "{p0:?} → {p:?}"
+        );
+    }
+
+    #[test]
+    fn three_ropes_hold_the_payload_clear_of_the_ground() {
+        let s = team(
+            -1.6,
+            0.4,
+            "kind = \"rope\"\nmass_kg = 3.0\nrope_length_m = 0.3",
+        );
+        let mut w = World::new(&s).unwrap();
+        stand_for(&mut w, &s, 2.0);
+        let p = w.payload_state().unwrap();
+        assert!(!p.touching_ground && p.bottom_z_m > 0.02, "{p:?}");
+        assert_eq!(w.hook_forces().len(), 0, "ropes are tendons, not hooks");
+    }
 }
