@@ -13,6 +13,10 @@
 //! - [`plots`]: PNG plots laid out like the paper's Fig. 5.
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
+//! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments.
+//!
+//! Zenoh configuration files for every deployment layout are in `deploy/zenoh/`, systemd units
+//! in `deploy/systemd/`; `deploy/README.md` is the multi-host guide.
 
 pub mod analysis;
 pub mod inject;
@@ -22,3 +26,4 @@ pub mod net;
 pub mod plots;
 pub mod process;
 pub mod recorder;
+pub mod router;

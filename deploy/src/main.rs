@@ -3,6 +3,7 @@ use clap::{Parser, Subcommand};
 use pacc_deploy::inject::{self, InjectArgs};
 use pacc_deploy::launcher::{run, RunArgs};
 use pacc_deploy::process::{init_logging, Shutdown};
+use pacc_deploy::router::{self, RouterArgs};
 use std::process::ExitCode;
 
 /// Launch PACC runs.
@@ -19,6 +20,8 @@ enum Cmd {
     Run(RunArgs),
     /// Send malformed messages on one robot's keys (bad-input testing).
     Inject(InjectArgs),
+    /// Run a Zenoh router (multi-host deployments) until Ctrl-C.
+    Router(RouterArgs),
 }
 
 fn main() -> ExitCode {
@@ -32,6 +35,13 @@ fn main() -> ExitCode {
         }
     };
     match cli.command {
+        Cmd::Router(args) => match router::run(&args, &shutdown) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
         Cmd::Inject(args) => match inject::run(&args) {
             Ok(sent) => {
                 println!("{}", serde_json::to_string(&sent).unwrap_or_default());
