@@ -46,9 +46,15 @@ const RECOVER_MAX_S: f64 = 4.0;
 const RECOVER_HOME_TOL_RAD: f64 = 0.15;
 /// The robot counts as still below this leg-joint speed, rad/s.
 const RECOVER_STILL_RAD_S: f64 = 0.5;
-/// A robot whose legs are further than this from home (any joint, rad) is lying down and first
-/// rises through the crouch pose.
-const RISE_IF_OFF_HOME_RAD: f64 = 0.8;
+/// A robot whose legs are further than this from home (any joint, rad) when it starts standing
+/// up is taken to be lying down and first rises through the crouch pose.
+const RISE_IF_OFF_HOME_RAD: f64 = 0.4;
+/// A robot whose legs get further than this from home while the stand controller holds it has
+/// collapsed (e.g. damped by the sim for stale commands): it rises again.
+const COLLAPSED_OFF_HOME_RAD: f64 = 0.8;
+/// The first frame a process sees counts as joining a running episode from this simulated time
+/// on (earlier: an ordinary start, the first frames having been skipped or dropped).
+const JOIN_AFTER_S: f64 = 0.5;
 /// Crouch pose of the rise (hip, thigh, calf), rad: feet under the hips, knees folded.
 const CROUCH_Q_RAD: [f64; 3] = [0.0, 1.3, -2.6];
 /// Durations of the two rise phases (legs to the crouch, crouch to home), s of simulated time.
@@ -166,9 +172,7 @@ impl Brain {
             Some(f) if scenario.controller.kind != ControllerKind::Stand => {
                 let mut stand = scenario.clone();
                 stand.controller.kind = ControllerKind::Stand;
-                let home = scenario.robot.home_q_rad;
-                let lying =
-                    (0..12).any(|i| (f.leg_q_rad[i] - home[i % 3]).abs() > RISE_IF_OFF_HOME_RAD);
+                let lying = off_home(f, &scenario.robot.home_q_rad) > RISE_IF_OFF_HOME_RAD;
                 Some(Recovery {
                     stand: Agent::new(&stand, id)?,
                     since: f.sim_time_s,
@@ -191,6 +195,13 @@ impl Brain {
         }
         self.agent.on_window(w);
     }
+}
+
+/// The largest distance of a leg joint from its home angle, rad.
+fn off_home(frame: &SensorFrame, home: &[f64; 3]) -> f64 {
+    (0..12)
+        .map(|i| (frame.leg_q_rad[i] - home[i % 3]).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Whether a standing-up robot is ready to walk: legs at home, still, trunk upright, feet down.
@@ -415,11 +426,11 @@ fn main() -> Result<()> {
             Some(t) if frame.tick < t => Some("the tick went backwards: new episode"),
             _ if link.sim_lost => Some("first frame from the sim-server after it came back"),
             _ if link.stale => Some("sensor data back after being stale"),
-            None if frame.tick > 0 => Some("joined a running episode"),
+            None if frame.sim_time_s >= JOIN_AFTER_S => Some("joined a running episode"),
             _ => None,
         };
         if let Some(why) = restart {
-            let recover = (frame.tick > 0).then_some(&frame);
+            let recover = (frame.sim_time_s >= JOIN_AFTER_S).then_some(&frame);
             merge(&mut stats, brain.agent.stats());
             brain = Brain::new(&scenario, id, recover)?;
             let lying = brain.recovery.as_ref().is_some_and(|r| r.rise.is_some());
@@ -454,16 +465,15 @@ fn main() -> Result<()> {
                 Ok(Event::Bad(key, why)) => bad.record(&key, &why),
                 Ok(Event::SimAlive(up)) => link.on_sim_alive(up),
                 Ok(Event::Sim(SimToAgent::Shutdown { reason })) => pending_shutdown = Some(reason),
-                // The same tick again (sent once more for an agent that just came up).
-                Ok(Event::Sim(SimToAgent::Sensors(newer))) if newer.tick == frame.tick => {
+                // The sim-server moved on without this tick's answer (it was not waiting for
+                // this agent yet, or timed out): answer the newer frame instead.
+                Ok(Event::Sim(SimToAgent::Sensors(newer))) if newer.tick > frame.tick => {
                     link.skipped += 1;
+                    last_tick = Some(newer.tick);
+                    frame = newer;
                 }
-                Ok(Event::Sim(SimToAgent::Sensors(newer))) => {
-                    tracing::warn!(
-                        tick = newer.tick,
-                        "sensor frame while waiting for a velocity command: dropped"
-                    );
-                }
+                // The same tick again (sent once more for an agent that just came up), or older.
+                Ok(Event::Sim(SimToAgent::Sensors(_))) => link.skipped += 1,
                 Err(_) => {}
             }
         }
@@ -474,9 +484,19 @@ fn main() -> Result<()> {
             Some(r) => r.rise_torques(&frame, &scenario),
             None => None,
         };
-        if let Some(r) = brain.recovery.as_ref().filter(|r| r.rise.is_none()) {
+        if let Some(r) = brain.recovery.as_mut().filter(|r| r.rise.is_none()) {
             let t = frame.sim_time_s - r.since;
-            if t >= RECOVER_MAX_S || (t >= RECOVER_MIN_S && stood_up(&frame, &home)) {
+            let off = off_home(&frame, &home);
+            if off > COLLAPSED_OFF_HOME_RAD || (t >= RECOVER_MAX_S && off > RISE_IF_OFF_HOME_RAD) {
+                // Collapsed while standing, or still far from standing: rise again from here.
+                tracing::warn!(
+                    tick = frame.tick,
+                    off_home_rad = off,
+                    height_m = frame.ground_truth.pos_m[2],
+                    "not standing: rising again"
+                );
+                r.rise = Some((frame.leg_q_rad, frame.sim_time_s));
+            } else if t >= RECOVER_MAX_S || (t >= RECOVER_MIN_S && stood_up(&frame, &home)) {
                 tracing::warn!(
                     tick = frame.tick,
                     stood_s = t,
