@@ -14,6 +14,7 @@
 //! - [`guidance`]: the follower guidance of Fig. 3 with its low-pass filter.
 //! - [`footholds`]: nominal footholds, eq. (1), (3), (4).
 //! - [`swing`]: cubic swing splines.
+//! - [`terrain`]: the blind ground-plane estimate from the feet (inclination of eq. (3)).
 //! - [`mpc`]: the SRBD MPC, eq. (9)–(21), as a sparse clarabel QP.
 //! - [`lowlevel`]: stance −Jᵀf, swing Cartesian PD, torque clipping.
 //! - [`locomotion`]: the walking controller tying those together.
@@ -37,5 +38,6 @@ pub mod mpc;
 pub mod node;
 pub mod stand;
 pub mod swing;
+pub mod terrain;
 
 pub use node::Agent;

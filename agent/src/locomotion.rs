@@ -10,6 +10,7 @@ use crate::lowlevel::{clip, stance_torques, swing_torques};
 use crate::model::BodyModel;
 use crate::mpc::{BaseState, Disturbance, MpcInput, MpcModel, MpcPlan, MpcStatus};
 use crate::swing::swing_point;
+use crate::terrain::{GroundPlane, TerrainEstimate};
 use nalgebra::{Vector2, Vector3};
 pub use pacc_protocol::controller::{GaitKind, WalkSettings};
 
@@ -39,7 +40,22 @@ pub struct Locomotion {
     ref_pose: Option<(Vector3<f64>, f64)>,
     /// PACC MPC (arm disturbance model, arm ZMP terms, Δp_a) or plain.
     pacc: bool,
+    /// The ground plane from the feet's last contacts.
+    terrain: TerrainEstimate,
+    /// Per leg: the last ground contact (stance position, lift-off or early touch-down).
+    contact_pts: Option<[Vector3<f64>; 4]>,
+    /// Per leg: where the swing foot touched down before its scheduled touch-down.
+    early_touch: [Option<Vector3<f64>>; 4],
+    /// Per leg: the foot has touched the ground since its last lift-off.
+    touched: [bool; 4],
+    /// Per leg: the last swing target (where a late foot keeps searching downwards).
+    swing_target: [Vector3<f64>; 4],
 }
+
+/// A foot still in the air at its scheduled touch-down searches downwards at this speed…
+const LATE_SEARCH_SPEED_M_S: f64 = 0.4;
+/// …for at most this long, then it is taken as standing.
+const LATE_SEARCH_MAX_S: f64 = 0.5;
 
 impl Locomotion {
     /// A walking controller for `model`.
@@ -58,6 +74,11 @@ impl Locomotion {
             cmd: ([0.0; 3], None),
             ref_pose: None,
             pacc,
+            terrain: TerrainEstimate::default(),
+            contact_pts: None,
+            early_touch: [None; 4],
+            touched: [true; 4],
+            swing_target: [Vector3::zeros(); 4],
         }
     }
 
@@ -164,12 +185,71 @@ impl Locomotion {
         }
     }
 
+    /// The ground under the robot (foot-sole level): the plane estimated from the feet with
+    /// terrain following, else flat at the stance feet's mean height.
+    fn ground(&self, est: &Estimate, stance: &[bool; 4]) -> GroundPlane {
+        match self
+            .terrain
+            .plane()
+            .filter(|_| self.settings.terrain_following)
+        {
+            Some(mut p) => {
+                p.centre.z -= self.model.foot_radius_m;
+                p
+            }
+            None => GroundPlane::flat(self.ground_z(est, stance)),
+        }
+    }
+
+    /// Eq. (3)'s V_z for the command at heading `yaw` (zero without terrain following).
+    fn vertical_velocity(&self, est: &Estimate, cmd: [f64; 3]) -> f64 {
+        match self
+            .terrain
+            .plane()
+            .filter(|_| self.settings.terrain_following)
+        {
+            Some(p) => {
+                p.vertical_velocity((rot_z(est.rpy.z) * Vector3::new(cmd[0], cmd[1], 0.0)).xy())
+            }
+            None => 0.0,
+        }
+    }
+
+    /// Per leg: the time a late foot (scheduled in stance, not yet on the ground since its
+    /// lift-off) has been searching downwards, while it may still search.
+    fn late_search(&self, est: &Estimate, tg: f64) -> [Option<f64>; 4] {
+        let blind_steps = self.settings.touchdown_search_m > 0.0;
+        std::array::from_fn(|leg| match self.gait.leg_phase(leg, tg) {
+            LegPhase::Stance { remaining_s } => {
+                let into = self.gait.stance_s() - remaining_s;
+                (blind_steps && !self.touched[leg] && !est.contact[leg] && into < LATE_SEARCH_MAX_S)
+                    .then_some(into)
+            }
+            LegPhase::Swing { .. } => None,
+        })
+    }
+
+    /// Records the feet's ground contacts of this tick and refreshes the plane.
+    fn update_terrain(&mut self, est: &Estimate, t: f64, stance: &[bool; 4]) {
+        let pts = self.contact_pts.get_or_insert(est.feet_w);
+        for leg in 0..4 {
+            if let Some(p) = self.early_touch[leg] {
+                pts[leg] = p;
+            } else if stance[leg] && self.touched[leg] {
+                pts[leg] = est.feet_w[leg];
+            }
+        }
+        let pts = *pts;
+        self.terrain.update(t, &pts);
+    }
+
     fn foothold_input(
         &self,
         leg: usize,
         cmd: [f64; 3],
         lift_off_z: f64,
         delta_pa: Vector2<f64>,
+        vel_z: f64,
     ) -> FootholdInput {
         FootholdInput {
             home_h: self.model.home_feet_b[leg].xy(),
@@ -179,7 +259,7 @@ impl Locomotion {
             step_frequency_hz: self.gait.step_frequency_hz,
             delta_pa,
             lift_off_z,
-            vel_z: 0.0,
+            vel_z,
         }
     }
 
@@ -197,10 +277,31 @@ impl Locomotion {
         let tg = self.gait_time(t);
         let s = &self.settings.mpc;
         let (n, dt) = (s.horizon, s.dt_s);
-        let contacts = self.gait.contact_plan(tg, dt, n);
-        let stance_now: [bool; 4] = std::array::from_fn(|l| self.gait.in_stance(l, tg));
+        let mut contacts = self.gait.contact_plan(tg, dt, n);
+        let mut stance_now: [bool; 4] = std::array::from_fn(|l| self.gait.in_stance(l, tg));
+        // A late foot carries nothing until it finds the ground (at the latest when its search ends).
+        let late = self.late_search(est, tg);
+        for (leg, into) in late.iter().enumerate() {
+            if let Some(into) = into {
+                stance_now[leg] = false;
+                for (k, c) in contacts.iter_mut().enumerate() {
+                    if (k as f64) * dt < LATE_SEARCH_MAX_S - into {
+                        c[leg] = false;
+                    }
+                }
+            }
+        }
         let yaw0 = pose.z;
-        let ground = self.ground_z(est, &stance_now);
+        let plane = self.ground(est, &stance_now);
+        let ground = plane.height_at(est.com.xy());
+        let (roll_ref, pitch_ref) = if self.settings.terrain_following {
+            let g = self.settings.terrain_attitude_gain;
+            let (r, p) = plane.trunk_roll_pitch(yaw0);
+            (g * r, g * p)
+        } else {
+            (0.0, 0.0)
+        };
+        let vel_z = self.vertical_velocity(est, cmd);
         let com_z_ref = ground + self.settings.body_height_m + self.model.com_offset_b.z;
         let x0 = BaseState {
             theta: est.rpy,
@@ -225,7 +326,7 @@ impl Locomotion {
             r += dt * v_w;
             let yaw_next = yaw0 + (k + 1) as f64 * dt * cmd[2];
             x_ref.push(BaseState {
-                theta: Vector3::new(0.0, 0.0, yaw_next),
+                theta: Vector3::new(roll_ref, pitch_ref, yaw_next),
                 r: Vector3::new(r.x, r.y, com_z_ref),
                 omega_b: Vector3::new(0.0, 0.0, cmd[2]),
                 v: rot_z(yaw_next) * v_h,
@@ -240,12 +341,20 @@ impl Locomotion {
                 }
                 LegPhase::Swing { remaining_s, .. } => (remaining_s, self.lift_off[leg].z),
             };
-            let target = footholds::world(
-                &self.foothold_input(leg, cmd, lo_z, dpa),
-                est.com,
-                est.rpy.z,
-                td_in,
-            );
+            let target = match late[leg] {
+                // A late foot lands below where it is now searching.
+                Some(_) => Vector3::new(
+                    self.swing_target[leg].x,
+                    self.swing_target[leg].y,
+                    est.feet_w[leg].z,
+                ),
+                None => footholds::world(
+                    &self.foothold_input(leg, cmd, lo_z, dpa, vel_z),
+                    est.com,
+                    est.rpy.z,
+                    td_in,
+                ),
+            };
             let mut landed = false;
             let mut prev = stance_now[leg];
             for k in 0..n {
@@ -303,12 +412,33 @@ impl Locomotion {
         let n_stance = stance.iter().filter(|s| **s).count().max(1) as f64;
         let dt = self.settings.mpc.dt_s;
         let horizon_s = self.settings.mpc.horizon as f64 * dt;
+        self.update_terrain(est, t, &stance);
+        let vel_z = self.vertical_velocity(est, cmd);
+        let blind_steps = self.settings.touchdown_search_m > 0.0;
         let plan = self.plan.as_ref().filter(|(tp, _)| t - tp < horizon_s);
         let mut tau = [0.0; 12];
         let mut f_sum = Vector3::zeros();
+        let late = self.late_search(est, tg);
         for leg in 0..4 {
             let torque = match phases[leg] {
+                LegPhase::Stance { .. } if late[leg].is_some() => {
+                    // Late touch-down: keep lowering the foot until it finds the ground.
+                    let into = late[leg].unwrap_or(0.0);
+                    let mut p = self.swing_target[leg];
+                    p.z -= LATE_SEARCH_SPEED_M_S * into;
+                    let v = Vector3::new(0.0, 0.0, -LATE_SEARCH_SPEED_M_S);
+                    swing_torques(
+                        est,
+                        leg,
+                        &p,
+                        &v,
+                        &self.settings.low_level,
+                        self.model.leg_swing_mass_kg,
+                    )
+                }
                 LegPhase::Stance { .. } => {
+                    self.touched[leg] = true;
+                    self.early_touch[leg] = None;
                     let nominal =
                         Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
                     let f = plan
@@ -328,22 +458,36 @@ impl Locomotion {
                     progress,
                     remaining_s,
                 } => {
+                    if progress < 0.5 {
+                        self.touched[leg] = false;
+                        self.early_touch[leg] = None;
+                    } else if blind_steps && est.contact[leg] && self.early_touch[leg].is_none() {
+                        self.touched[leg] = true;
+                        self.early_touch[leg] = Some(est.feet_w[leg]);
+                    }
                     let heuristic = footholds::world(
-                        &self.foothold_input(leg, cmd, self.lift_off[leg].z, dpa),
+                        &self.foothold_input(leg, cmd, self.lift_off[leg].z, dpa, vel_z),
                         est.com,
                         est.rpy.z,
                         remaining_s,
                     );
-                    let target = plan
+                    let mut target = plan
                         .and_then(|(_, p)| p.footholds[leg])
                         .unwrap_or(heuristic);
-                    let (p, v) = swing_point(
-                        self.lift_off[leg],
-                        target,
-                        self.settings.swing_height_m,
-                        progress,
-                        self.gait.swing_s(),
-                    );
+                    target.z -= self.settings.touchdown_search_m;
+                    self.swing_target[leg] = target;
+                    let (p, v) = match self.early_touch[leg] {
+                        // Early touch-down: hold the foot where it found the ground.
+                        Some(p) => (p, Vector3::zeros()),
+                        None => swing_point(
+                            self.lift_off[leg],
+                            target,
+                            self.settings.swing_height_m,
+                            self.settings.swing_xy_delay,
+                            progress,
+                            self.gait.swing_s(),
+                        ),
+                    };
                     swing_torques(
                         est,
                         leg,
@@ -361,7 +505,7 @@ impl Locomotion {
             self.model.torque_limit_nm,
             self.settings.low_level.torque_fraction,
         );
-        let ground = self.ground_z(est, &stance);
+        let ground = self.ground(est, &stance).height_at(est.com.xy());
         let h = (est.com.z - ground).max(0.1);
         let m = self.model.mass_kg;
         // Eq. (15) with the arm terms: the true disturbance acts whether or not the MPC models it.

@@ -22,6 +22,20 @@ pub struct WalkSettings {
     pub gait: GaitKind,
     /// Swing apex above the lift-off/touch-down points.
     pub swing_height_m: f64,
+    /// The swing foot's forward motion is delayed by this fraction of the swing at both ends
+    /// (0: the plain cubic; 0.15: it rises first and lands nearly vertically, for steps).
+    pub swing_xy_delay: f64,
+    /// The swing target is this far below the predicted foothold; the swing stops where the foot
+    /// touches the ground (early touch-down), so a blind robot finds a step that is lower than
+    /// predicted. A foot still in the air at its scheduled touch-down keeps searching downwards.
+    pub touchdown_search_m: f64,
+    /// Follow the ground plane estimated from the feet: trunk height above the plane, trunk
+    /// roll/pitch parallel to it, and eq. (3)'s V_z along its inclination (false: flat ground).
+    pub terrain_following: bool,
+    /// With terrain following, the fraction of the plane's roll and pitch the trunk follows
+    /// (1: parallel to the plane; 0.5 climbs and descends the pallet stairs without a fall, 1.0
+    /// pitches the nose so far down a step that the robot tumbles).
+    pub terrain_attitude_gain: f64,
     /// Trunk height above the ground to hold.
     pub body_height_m: f64,
     /// The gait starts this long after the first frame (all feet down before).
@@ -48,6 +62,10 @@ impl Default for WalkSettings {
         Self {
             gait: GaitKind::Crawl,
             swing_height_m: 0.07,
+            swing_xy_delay: 0.0,
+            touchdown_search_m: 0.0,
+            terrain_following: true,
+            terrain_attitude_gain: 0.5,
             body_height_m: 0.33,
             gait_start_s: 0.5,
             mpc_period_ticks: 5,

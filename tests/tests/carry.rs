@@ -201,13 +201,21 @@ fn assert_follower_reads_only_its_own_keys(out: &Path) {
         .split_whitespace()
         .filter(|k| k.starts_with("pacc/"))
         .collect();
-    assert_eq!(keys.len(), 2, "{line}");
+    // Its own sensors and velocity windows, plus the sim's liveliness (which carries no data of
+    // any robot): nothing of the leader's.
+    assert_eq!(keys.len(), 3, "{line}");
     for k in &keys {
         assert!(
-            k.contains("/robot/1/"),
+            k.contains("/robot/1/") || k.ends_with("/alive/sim"),
             "follower subscribes to {k}, not one of its own keys"
         );
+        assert!(!k.contains("/robot/0"), "follower reads the leader's {k}");
     }
+    assert_eq!(
+        keys.iter().filter(|k| k.contains("/robot/1/")).count(),
+        2,
+        "{line}"
+    );
 }
 
 /// The run's MCAP recording holds every robot's telemetry and ground truth, the Fig. 5 plot is a
