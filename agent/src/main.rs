@@ -6,8 +6,8 @@
 //! - **The sim-server goes away and comes back** (or a new episode starts: the tick goes
 //!   backwards): the agent keeps its process, its Zenoh session and its token, and starts afresh
 //!   from the next frame (new controller state, new MPC thread).
-//! - **Stale sensor data in real time** (no frame for `2 × stale_command_s`, at least 50 ms, e.g.
-//!   a cut link): the agent makes its robot safe (publishes a `Damp` command; the sim-server damps
+//! - **Stale sensor data in real time** (no frame for `4 × stale_command_s`, at least 0.2 s, e.g.
+//!   a cut link; the sim-server damps the robot already after `stale_command_s`): the agent makes its robot safe (publishes a `Damp` command; the sim-server damps
 //!   a robot without fresh commands anyway) and counts the event. When frames come back it
 //!   re-initialises from the current state.
 //! - **Joining a running episode** (a restarted agent, or one whose data was stale): the agent
@@ -55,6 +55,9 @@ const COLLAPSED_OFF_HOME_RAD: f64 = 0.8;
 /// The first frame a process sees counts as joining a running episode from this simulated time
 /// on (earlier: an ordinary start, the first frames having been skipped or dropped).
 const JOIN_AFTER_S: f64 = 0.5;
+/// After stale sensor data, frames must keep coming for this long (wall time) before the agent
+/// re-initialises from the newest; the robot stays safe meanwhile.
+const RESYNC: Duration = Duration::from_millis(100);
 /// Crouch pose of the rise (hip, thigh, calf), rad: feet under the hips, knees folded.
 const CROUCH_Q_RAD: [f64; 3] = [0.0, 1.3, -2.6];
 /// Durations of the two rise phases (legs to the crouch, crouch to home), s of simulated time.
@@ -229,8 +232,12 @@ fn merge(acc: &mut AgentStats, s: &AgentStats) {
 struct Link {
     /// The sim-server's token went away; the next frame starts a new episode.
     sim_lost: bool,
-    /// Real time: the robot was made safe for stale sensor data; the next frame re-initialises.
+    /// Real time: the robot was made safe for stale sensor data; frames arriving again
+    /// re-initialise it once they have kept coming for `RESYNC` (the first ones out of a link
+    /// that comes back are the backlog of the cut).
     stale: bool,
+    /// When frames started arriving again after staleness.
+    back_at: Option<Instant>,
     /// Times the robot was made safe for stale sensor data.
     stale_events: u64,
     /// Re-initialisations (new episode, data back after staleness).
@@ -349,7 +356,7 @@ fn main() -> Result<()> {
     let mut last_tick: Option<u64> = None;
     let mut last_frame_at: Option<Instant> = None;
     let cmd_vel_wait = Duration::from_secs_f64(scenario.lockstep_timeout_s / 2.0);
-    let stale_after = Duration::from_secs_f64((2.0 * scenario.stale_command_s).max(0.05));
+    let stale_after = Duration::from_secs_f64((4.0 * scenario.stale_command_s).max(0.2));
     let home = scenario.robot.home_q_rad;
     let reason = loop {
         if shutdown.requested() {
@@ -417,6 +424,13 @@ fn main() -> Result<()> {
         if let Some(reason) = pending_shutdown {
             break reason;
         }
+        if link.stale {
+            let back = *link.back_at.get_or_insert_with(Instant::now);
+            if back.elapsed() < RESYNC {
+                link.skipped += 1;
+                continue;
+            }
+        }
         let restart = match last_tick {
             // The sim-server sent this tick again (this agent came up while it waited).
             Some(t) if frame.tick == t && !link.sim_lost => {
@@ -444,6 +458,7 @@ fn main() -> Result<()> {
             link.reinits += 1;
             link.sim_lost = false;
             link.stale = false;
+            link.back_at = None;
         }
         last_tick = Some(frame.tick);
         last_frame_at = Some(Instant::now());

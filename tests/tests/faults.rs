@@ -403,12 +403,7 @@ fn link_cut_for_2_s_in_real_time_robot_made_safe_then_walks_again() {
     let scenario = scenario_variant(
         &out,
         "walk.toml",
-        // Real time; staleness at 0.2 s (the agent's own threshold is twice that) so that a
-        // loaded 2-core machine's scheduling hiccups are not taken for a cut.
-        &[(
-            "step_mode = \"lockstep\"",
-            "step_mode = \"real_time\"\nstale_command_s = 0.2",
-        )],
+        &[("step_mode = \"lockstep\"", "step_mode = \"real_time\"")],
     );
     let lab = NetLab::new("cut", 1).expect("network namespaces");
     let rig = Rig::new(out.clone(), scenario, Net::lab(&lab));
