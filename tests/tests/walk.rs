@@ -129,3 +129,23 @@ fn walking_lockstep_runs_are_reproducible() {
     );
     assert_eq!(qa, qb, "two lockstep walking runs diverged");
 }
+
+/// Blind over the pallet stairs (issue 3/4's terrain): up 16 cm and 13 cm, down 13 cm and 16 cm,
+/// with no terrain map: the ground plane comes from the feet, steps are found by early and late
+/// touch-down. Measured: 4.43 m, no fall, ZMP inside 99.7 %, max pitch 0.22 rad.
+#[test]
+fn crawl_blind_over_the_pallet_stairs() {
+    let m = run("stairs.toml", "walk-stairs", &[]);
+    let r = &robots(&m).unwrap()[0];
+    assert_eq!(r["fell"], false, "{r}");
+    // The stairs end at x = 2.65 m; the trunk must be past them and back on the ground.
+    assert!(f(r, "distance_m") >= 3.0, "distance {}", f(r, "distance_m"));
+    assert!(f(r, "max_abs_roll_rad") < 0.5, "{r}");
+    assert!(f(r, "max_abs_pitch_rad") < 0.5, "{r}");
+    assert!(
+        f(r, "zmp_inside_fraction") >= 0.99,
+        "ZMP inside {}",
+        f(r, "zmp_inside_fraction")
+    );
+    assert_eq!(r["mpc_failures"], 0, "{r}");
+}
