@@ -326,7 +326,7 @@ fn acl_files_hold_one_policy_that_confines_each_agent_to_its_robot() {
         let ids: BTreeSet<&String> = a.subjects.keys().collect();
         for (id, (p, names)) in &a.subjects {
             assert_eq!(p, prop, "subject {id}");
-            assert_eq!(names, &[id.clone()], "subject {id} names itself");
+            assert_eq!(names, std::slice::from_ref(id), "subject {id} names itself");
         }
         for (rules, subjects) in &a.policies {
             for r in rules {
