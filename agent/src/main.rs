@@ -194,7 +194,7 @@ impl Brain {
 
     fn on_window(&mut self, w: VelocityWindow) {
         if let Some(r) = &mut self.recovery {
-            r.stand.on_window(w.clone());
+            r.stand.on_window(w);
         }
         self.agent.on_window(w);
     }
