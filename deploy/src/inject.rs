@@ -1,6 +1,13 @@
-//! `pacc inject`: sends malformed traffic on one robot's keys from an outside Zenoh session, to
-//! check that every receiver counts and drops it (and never panics or stalls). Prints a JSON line
-//! with the number of messages sent per key.
+//! `pacc inject`: sends malformed traffic on one robot's keys, the simulated human's cmd_vel, the
+//! clock and the recorder's keys from an outside Zenoh session, to check that every receiver
+//! counts and drops it (and never panics or stalls). Prints a JSON line with the number of
+//! messages sent per key.
+//!
+//! Every data key a process subscribes to gets traffic: the sim-server's robot command and human
+//! cmd_vel keys, the agent's sensors and cmd_vel keys, the clock (leader and recorder), and the
+//! recorder's telemetry, ground-truth, payload-truth and report keys. The recorder stores
+//! whatever decodes, so its keys get only envelope variants (none of which decodes), never a
+//! decodable message with bad values that would end up in the recording.
 
 use crate::net::ZenohArgs;
 use anyhow::Result;
@@ -8,6 +15,9 @@ use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::report::{
+    AgentReport, GroundTruth, PayloadTruth, SimReport, Telemetry,
+};
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::StepMode;
 use pacc_protocol::{encode, RobotId, WorldName, MAX_MESSAGE_BYTES};
@@ -74,7 +84,8 @@ fn frame(robot: RobotId) -> SensorFrame {
     }
 }
 
-/// The malformed payloads for each key of `robot` (and the clock).
+/// The malformed payloads for each key of `robot`, the human's cmd_vel, the clock and the
+/// recorder's keys.
 pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
     let other = RobotId(robot.0.wrapping_add(1));
     let cmd = |robot, tau: Vec<f64>| JointCommand {
@@ -105,12 +116,19 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         vy_m_s: 0.0,
         yaw_rate_rad_s: 0.0,
     };
-    let mut cmd_vel = envelope_variants(&encode(&w));
-    cmd_vel.push(encode(&VelocityWindow {
-        vx_m_s: f64::NAN,
-        ..w
-    }));
-    cmd_vel.push(encode(&VelocityWindow { until_tick: 0, ..w }));
+    let window_variants = || {
+        let mut v = envelope_variants(&encode(&w));
+        v.push(encode(&VelocityWindow {
+            vx_m_s: f64::NAN,
+            ..w
+        }));
+        v.push(encode(&VelocityWindow {
+            yaw_rate_rad_s: f64::NEG_INFINITY,
+            ..w
+        }));
+        v.push(encode(&VelocityWindow { until_tick: 0, ..w }));
+        v
+    };
 
     let clock = Clock {
         tick: 0,
@@ -121,11 +139,83 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         total_ticks: 1,
     };
     let clock_bad = envelope_variants(&encode(&clock));
+
+    // Recorder keys: undecodable variants only (see the module doc).
+    let telemetry = envelope_variants(&encode(&Telemetry {
+        robot,
+        tick: 0,
+        sim_time_s: 0.0,
+        controller: "stand".into(),
+        cmd_vel: [0.0; 3],
+        base_height_m: 0.35,
+        zmp_margin_m: None,
+        zmp_xy_m: None,
+        arm_force_world_n: [0.0; 3],
+        arm_moment_world_nm: [0.0; 3],
+        arm_force_longitudinal_n: 0.0,
+        arm_moment_sagittal_nm: 0.0,
+        guidance_theta_psi_rad: [0.0; 2],
+        mpc_status: String::new(),
+        stance: [true; 4],
+        feet_xy_m: [[0.0; 2]; 4],
+        com_xy_m: [0.0; 2],
+    }));
+    let truth = envelope_variants(&encode(&GroundTruth {
+        robot,
+        tick: 0,
+        sim_time_s: 0.0,
+        base_pos_m: [0.0, 0.0, 0.35],
+        base_rpy_rad: [0.0; 3],
+        base_lin_vel_m_s: [0.0; 3],
+        hook_force_world_n: None,
+    }));
+    let payload = envelope_variants(&encode(&PayloadTruth {
+        tick: 0,
+        sim_time_s: 0.0,
+        pos_m: [0.0; 3],
+        bottom_z_m: 0.0,
+        touching_ground: false,
+        human: None,
+    }));
+    let agent_report = envelope_variants(&encode(&AgentReport {
+        robot,
+        ticks_answered: 0,
+        bad_messages: 0,
+        cmd_vel_timeouts: 0,
+        mpc_solve_ms_median: None,
+        mpc_solve_ms_p99: None,
+        mpc_failures: 0,
+        mpc_solves: 0,
+        stand_fallback_ticks: 0,
+        zmp_margin_min_m: None,
+        zmp_margin_p5_m: None,
+        zmp_inside_fraction: None,
+    }));
+    let sim_report = envelope_variants(&encode(&SimReport {
+        scenario: "injected".into(),
+        completed: true,
+        stop_reason: None,
+        sim_time_s: 0.0,
+        wall_time_s: 0.0,
+        step_mode: StepMode::Lockstep,
+        ticks: 0,
+        physics_steps: 0,
+        bad_messages_unattributed: 0,
+        robots: Vec::new(),
+        payload: None,
+        circuit_completed: None,
+    }));
     vec![
         (keys.robot(robot, RobotChannel::Command), command),
         (keys.robot(robot, RobotChannel::Sensors), sensors),
-        (keys.robot(robot, RobotChannel::CmdVel), cmd_vel),
+        (keys.robot(robot, RobotChannel::CmdVel), window_variants()),
+        (keys.human_cmd_vel(), window_variants()),
         (keys.clock(), clock_bad),
+        (keys.robot(robot, RobotChannel::Telemetry), telemetry),
+        (keys.robot(robot, RobotChannel::Report), agent_report),
+        (keys.ground_truth(robot), truth),
+        (keys.payload_truth(), payload),
+        (keys.sim_report(), sim_report),
     ]
 }
 

@@ -1,14 +1,20 @@
-//! Bad input over the wire (issue 1/4: "a malformed message is counted and logged, never a
-//! panic"). While the stand scenario runs in lockstep, `pacc inject` — an outside Zenoh session —
-//! sends garbage, truncated, wrong-version, trailing-byte, oversized, NaN/inf, wrong-length and
-//! wrong-robot messages on robot 0's command, sensors and cmd_vel keys and on the clock.
-//! Proves: every one of them is counted against robot 0 (sim-server + agent counts in
-//! metrics.json match what was sent exactly), robot 1 sees none, no process crashes or stalls,
-//! and both robots keep standing with no missed tick.
+//! Bad input over the wire (issues 1/4 and 4/4: "a malformed message is counted and logged, never
+//! a panic"; "every key a process subscribes to gets garbage ..."). While the stand scenario runs
+//! in lockstep, `pacc inject` — an outside Zenoh session — sends garbage, truncated,
+//! wrong-version, trailing-byte, oversized, NaN/inf, wrong-length and wrong-robot messages on
+//! every data key a process subscribes to: robot 0's command (sim-server), sensors and cmd_vel
+//! (agent), the simulated human's cmd_vel (sim-server), the clock (leader, recorder), and the
+//! recorder's keys (robot 0's telemetry and report, robot 0's ground truth, payload truth, sim
+//! report; undecodable variants only).
+//! Proves: every message on robot 0's keys is counted against robot 0 (sim-server + agent counts
+//! in metrics.json match what was sent exactly), robot 1 sees none, every message on the human's
+//! cmd_vel is counted as unattributed by the sim-server (exactly), no process crashes or stalls,
+//! both robots keep standing with no missed tick, the agent, the sim-server and the leader log
+//! the refused messages, and the recorder logs the refused reports.
 
 use pacc_tests::{bin, log, out_dir, robots, workspace};
 use serde_json::Value;
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 #[test]
 fn malformed_messages_are_counted_and_the_run_goes_on() {
@@ -33,6 +39,7 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
             "--world",
             &world,
         ])
+        .stderr(Stdio::piped())
         .spawn()
         .expect("pacc run");
     let inject = Command::new(bin("pacc"))
@@ -55,11 +62,36 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
         String::from_utf8_lossy(&inject.stderr)
     );
     let sent: Value = serde_json::from_slice(&inject.stdout).expect("inject summary");
+    let launcher_log = String::from_utf8_lossy(&status.stderr).to_string();
     assert_eq!(
         status.status.code(),
         Some(0),
-        "run failed; sim log:\n{}",
+        "run failed; launcher log:\n{launcher_log}\nsim log:\n{}",
         log(&out, "sim")
+    );
+    // Every key a process subscribes to got traffic, 5 rounds of at least the 5 envelope
+    // variants each.
+    let key = |rest: &str| format!("pacc/{world}/{rest}");
+    let keys = [
+        "robot/0/command",
+        "robot/0/sensors",
+        "robot/0/cmd_vel",
+        "human/cmd_vel",
+        "clock",
+        "robot/0/telemetry",
+        "robot/0/report",
+        "diag/robot/0/ground_truth",
+        "diag/payload",
+        "diag/report",
+    ];
+    for k in keys {
+        let n = sent[key(k)].as_u64().unwrap_or(0);
+        assert!(n >= 25, "{k}: {n} sent: {sent}");
+    }
+    assert_eq!(
+        sent.as_object().unwrap().len(),
+        keys.len(),
+        "unexpected keys: {sent}"
     );
     let metrics: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
@@ -71,7 +103,7 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
             .unwrap()
     };
     let (command, sensors, cmd_vel) = (count("command"), count("sensors"), count("cmd_vel"));
-    assert!(command >= 45 && sensors >= 40 && cmd_vel >= 35, "{sent}");
+    assert!(command >= 45 && sensors >= 40 && cmd_vel >= 40, "{sent}");
     let rs = robots(&metrics).unwrap();
     let r0 = rs.iter().find(|r| r["id"] == 0).unwrap();
     let r1 = rs.iter().find(|r| r["id"] == 1).unwrap();
@@ -82,6 +114,15 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
         log(&out, "agent-0")
     );
     assert_eq!(r1["bad_messages"], 0);
+    let human = sent[key("human/cmd_vel")].as_u64().unwrap();
+    assert!(human >= 40, "{sent}");
+    assert_eq!(
+        metrics["bad_messages_unattributed"].as_u64().unwrap(),
+        human,
+        "the sim-server should have refused exactly the human cmd_vel traffic: {sent}; sim \
+         log:\n{}",
+        log(&out, "sim")
+    );
     for r in [r0, r1] {
         assert_eq!(r["fell"], false);
         assert_eq!(r["missed_ticks"], 0, "{r}");
@@ -95,5 +136,17 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
     assert!(
         log(&out, "leader").contains("refused message"),
         "bad clock messages not logged"
+    );
+    let sim_log = log(&out, "sim");
+    assert!(
+        sim_log.contains("refused message") && sim_log.contains("human/cmd_vel"),
+        "bad human cmd_vel messages not logged by the sim-server:\n{sim_log}"
+    );
+    // The recorder (in the launcher) logs refused reports; refused telemetry, ground truth and
+    // payload truth are dropped without a log line, so for those only "no crash, no stall, run
+    // complete, metrics unchanged" is checked above.
+    assert!(
+        launcher_log.contains("bad agent report") && launcher_log.contains("bad sim report"),
+        "bad reports not logged by the recorder:\n{launcher_log}"
     );
 }
