@@ -10,7 +10,7 @@
 
 use crate::metrics::{Metrics, ProcessOutcome};
 use crate::net::ZenohArgs;
-use crate::process::Shutdown;
+use crate::process::{BadMessages, Shutdown};
 use crate::recorder::Recorder;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
@@ -92,6 +92,25 @@ enum Record {
     Sim(SimReport),
     Agent(AgentReport),
     Clock(Clock),
+    /// A message that did not decode: key and reason (counted and logged by the recorder).
+    Bad(String, String),
+}
+
+/// A subscriber callback that decodes `T` and forwards it as a record, or forwards a `Bad`.
+fn forward<T: serde::de::DeserializeOwned + 'static>(
+    tx: mpsc::Sender<Record>,
+    wrap: fn(T) -> Record,
+) -> impl Fn(zenoh::sample::Sample) + Send + Sync + 'static {
+    let tx = std::sync::Mutex::new(tx);
+    move |s| {
+        let rec = match decode::<T>(&s.payload().to_bytes()) {
+            Ok(v) => wrap(v),
+            Err(e) => Record::Bad(s.key_expr().as_str().to_string(), e.to_string()),
+        };
+        if let Ok(tx) = tx.lock() {
+            let _ = tx.send(rec);
+        }
+    }
 }
 
 fn free_port() -> Result<u16> {
@@ -242,41 +261,25 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let t3 = tx.clone();
     let _clock = session
         .declare_subscriber(keys.clock())
-        .callback(move |s| {
-            if let Ok(c) = decode::<Clock>(&s.payload().to_bytes()) {
-                let _ = t3.send(Record::Clock(c));
-            }
-        })
+        .callback(forward::<Clock>(t3, Record::Clock))
         .wait()
         .map_err(z)?;
     let t4 = tx.clone();
     let _telemetry = session
         .declare_subscriber(keys.every_robot(RobotChannel::Telemetry))
-        .callback(move |s| {
-            if let Ok(t) = decode::<Telemetry>(&s.payload().to_bytes()) {
-                let _ = t4.send(Record::Telemetry(t));
-            }
-        })
+        .callback(forward::<Telemetry>(t4, Record::Telemetry))
         .wait()
         .map_err(z)?;
     let t5 = tx.clone();
     let _truth = session
         .declare_subscriber(keys.every_ground_truth())
-        .callback(move |s| {
-            if let Ok(g) = decode::<GroundTruth>(&s.payload().to_bytes()) {
-                let _ = t5.send(Record::Truth(g));
-            }
-        })
+        .callback(forward::<GroundTruth>(t5, Record::Truth))
         .wait()
         .map_err(z)?;
     let t6 = tx.clone();
     let _payload = session
         .declare_subscriber(keys.payload_truth())
-        .callback(move |s| {
-            if let Ok(p) = decode::<PayloadTruth>(&s.payload().to_bytes()) {
-                let _ = t6.send(Record::Payload(p));
-            }
-        })
+        .callback(forward::<PayloadTruth>(t6, Record::Payload))
         .wait()
         .map_err(z)?;
     drop(tx);
@@ -358,6 +361,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut agent_reports: Vec<AgentReport> = Vec::new();
     let mut problem: Option<String> = None;
     let mut interrupted_at: Option<Instant> = None;
+    let mut recorder_bad = BadMessages::default();
     let mut handle = |rec: Record,
                       sim_report: &mut Option<SimReport>,
                       agents: &mut Vec<AgentReport>| match rec {
@@ -369,6 +373,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             agents.retain(|x| x.robot != a.robot);
             agents.push(a);
         }
+        Record::Bad(key, why) => bar.suspend(|| recorder_bad.record(&key, &why)),
         Record::Clock(c) => {
             last_tick.store(c.tick, Ordering::Relaxed);
             bar.set_position(c.tick);
@@ -438,6 +443,12 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         tracing::warn!(
             errors = recorder.write_errors,
             "some CSV rows could not be written"
+        );
+    }
+    if recorder_bad.count() > 0 {
+        tracing::warn!(
+            refused = recorder_bad.count(),
+            "recorder: messages that did not decode"
         );
     }
     let deadline = Instant::now() + Duration::from_secs(10);

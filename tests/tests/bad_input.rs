@@ -142,11 +142,15 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
         sim_log.contains("refused message") && sim_log.contains("human/cmd_vel"),
         "bad human cmd_vel messages not logged by the sim-server:\n{sim_log}"
     );
-    // The recorder (in the launcher) logs refused reports; refused telemetry, ground truth and
-    // payload truth are dropped without a log line, so for those only "no crash, no stall, run
-    // complete, metrics unchanged" is checked above.
+    // The recorder (in the launcher) logs refused reports, and counts and logs every other
+    // message it could not decode (the first ten, then every thousandth).
     assert!(
         launcher_log.contains("bad agent report") && launcher_log.contains("bad sim report"),
         "bad reports not logged by the recorder:\n{launcher_log}"
+    );
+    // 25 undecodable messages on each of clock, telemetry, ground truth and payload truth.
+    assert!(
+        launcher_log.contains("refused message") && launcher_log.contains("refused=100"),
+        "recorder's refused messages not counted or logged:\n{launcher_log}"
     );
 }
