@@ -37,6 +37,11 @@ pub struct RobotMetrics {
     pub bad_messages: u64,
     /// Ticks in damping mode.
     pub damped_ticks: u64,
+    /// Lockstep: median wall time from the sim publishing this robot's sensor frame for a tick
+    /// to receiving its command for that tick, in µs (the sim-server's measurement).
+    pub round_trip_us_median: Option<f64>,
+    /// 99th percentile of that round trip, in µs.
+    pub round_trip_us_p99: Option<f64>,
     /// Sensor frames the agent answered (absent if its report never arrived).
     pub ticks_answered: Option<u64>,
     /// Ticks the agent waited past its timeout for a velocity command.
@@ -140,6 +145,8 @@ impl Metrics {
                     missed_ticks: r.missed_ticks,
                     bad_messages: r.bad_messages + a.map_or(0, |a| a.bad_messages),
                     damped_ticks: r.damped_ticks,
+                    round_trip_us_median: r.round_trip_us_median,
+                    round_trip_us_p99: r.round_trip_us_p99,
                     ticks_answered: a.map(|a| a.ticks_answered),
                     cmd_vel_timeouts: a.map(|a| a.cmd_vel_timeouts),
                     mpc_solve_ms_median: a.and_then(|a| a.mpc_solve_ms_median),

@@ -176,6 +176,8 @@ fn robot_stats(id: u16, role: Role, fell: bool) -> RobotStats {
         missed_ticks: 2,
         bad_messages: 1,
         damped_ticks: 10,
+        round_trip_us_median: Some(412.5),
+        round_trip_us_p99: Some(1890.0),
         final_qpos: (0..22).map(|i| i as f64 * 0.1).collect(),
     }
 }

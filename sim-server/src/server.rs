@@ -44,7 +44,8 @@ pub struct RunOutput {
 }
 
 enum Event {
-    Command(RobotId, JointCommand),
+    /// A command and when the subscriber received it.
+    Command(RobotId, JointCommand, Instant),
     HumanWindow(VelocityWindow),
     Bad(Option<RobotId>, String, String),
     AgentAlive(RobotId, bool),
@@ -67,6 +68,9 @@ struct RobotSlot {
     stale_since: Option<u64>,
     /// Whether any command of this robot was ever applied.
     commanded: bool,
+    /// Lockstep: the tick of the latest sensor frame sent and when it went out (for the round
+    /// trip to that tick's command).
+    sent_at: Option<(u64, Instant)>,
 }
 
 /// Runs the scenario until its duration, a shutdown request, or a startup failure.
@@ -115,7 +119,7 @@ pub fn run(
                 ),
                 Ok(c) => match c.validate() {
                     Err(e) => Event::Bad(Some(id), key, e),
-                    Ok(()) => Event::Command(id, c),
+                    Ok(()) => Event::Command(id, c, Instant::now()),
                 },
             };
             let _ = txc.send(event);
@@ -202,6 +206,7 @@ pub fn run(
             resend: false,
             stale_since: None,
             commanded: false,
+            sent_at: None,
         });
     }
     let index: HashMap<RobotId, usize> = slots.iter().enumerate().map(|(i, s)| (s.id, i)).collect();
@@ -261,9 +266,15 @@ pub fn run(
                 human.pop_front();
             }
         }
-        Event::Command(id, c) => {
+        Event::Command(id, c, received) => {
             if let Some(&i) = index.get(&id) {
                 let s = &mut slots[i];
+                if let Some((sent_tick, sent)) = s.sent_at {
+                    if running && sent_tick == tick && c.tick == tick && s.pending.is_none() {
+                        let us = received.saturating_duration_since(sent).as_secs_f64() * 1e6;
+                        s.stats.round_trip_us.push(us);
+                    }
+                }
                 let answers = scenario.step_mode == StepMode::RealTime || c.tick == tick;
                 if answers && running {
                     if let Some(since) = s.rejoined_at.take() {
@@ -279,7 +290,7 @@ pub fn run(
                 if scenario.step_mode == StepMode::Lockstep && c.tick == tick {
                     s.pending = Some(c.clone());
                 }
-                s.last = Some((c, Instant::now()));
+                s.last = Some((c, received));
             } else {
                 unattributed.record(
                     &keys.robot(id, RobotChannel::Command),
@@ -389,10 +400,11 @@ pub fn run(
                 .wait()
                 .map_err(z)?;
             for (i, p) in sensor_pubs.iter().enumerate() {
-                let frame = world.sensor_frame(i, tick);
-                p.put(encode(&SimToAgent::Sensors(frame)))
-                    .wait()
-                    .map_err(z)?;
+                let frame = encode(&SimToAgent::Sensors(world.sensor_frame(i, tick)));
+                if scenario.step_mode == StepMode::Lockstep {
+                    slots[i].sent_at = Some((tick, Instant::now()));
+                }
+                p.put(frame).wait().map_err(z)?;
             }
             match scenario.step_mode {
                 StepMode::Lockstep => {
@@ -413,11 +425,10 @@ pub fn run(
                         // (its subscriber is declared before its token, so it is in place now).
                         for (i, s) in slots.iter_mut().enumerate() {
                             if std::mem::take(&mut s.resend) {
-                                let frame = world.sensor_frame(i, tick);
-                                sensor_pubs[i]
-                                    .put(encode(&SimToAgent::Sensors(frame)))
-                                    .wait()
-                                    .map_err(z)?;
+                                let frame =
+                                    encode(&SimToAgent::Sensors(world.sensor_frame(i, tick)));
+                                s.sent_at = Some((tick, Instant::now()));
+                                sensor_pubs[i].put(frame).wait().map_err(z)?;
                             }
                         }
                         let human_ready = !has_human

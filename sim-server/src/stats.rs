@@ -87,6 +87,8 @@ pub struct StatsAccumulator {
     pub bad_messages: u64,
     /// Ticks in damping mode.
     pub damped_ticks: u64,
+    /// Lockstep round trips (sensor frame out → command for that tick back), in µs.
+    pub round_trip_us: Vec<f64>,
 }
 
 impl StatsAccumulator {
@@ -109,6 +111,7 @@ impl StatsAccumulator {
             missed_ticks: 0,
             bad_messages: 0,
             damped_ticks: 0,
+            round_trip_us: Vec::new(),
         }
     }
 
@@ -168,9 +171,22 @@ impl StatsAccumulator {
             missed_ticks: self.missed_ticks,
             bad_messages: self.bad_messages,
             damped_ticks: self.damped_ticks,
+            round_trip_us_median: percentile(&self.round_trip_us, 0.5),
+            round_trip_us_p99: percentile(&self.round_trip_us, 0.99),
             final_qpos,
         }
     }
+}
+
+/// The `q` quantile (0–1) of `xs` by nearest rank on the sorted values; None when empty.
+pub fn percentile(xs: &[f64], q: f64) -> Option<f64> {
+    if xs.is_empty() {
+        return None;
+    }
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    let rank = (q * v.len() as f64).ceil() as usize;
+    Some(v[rank.clamp(1, v.len()) - 1])
 }
 
 #[cfg(test)]
@@ -218,5 +234,17 @@ mod tests {
         s.observe(&pose(0.0, 0.0, 0.33, 0.0));
         s.observe(&pose(0.0, 0.0, 0.1, 0.0));
         assert!(s.finish(vec![]).fell);
+    }
+
+    #[test]
+    fn round_trip_median_and_p99() {
+        let mut s = StatsAccumulator::new(RobotId(0), Role::Leader);
+        assert_eq!(s.finish(vec![]).round_trip_us_median, None);
+        // 1..=200 µs, shuffled: nearest-rank median 100, p99 198.
+        s.round_trip_us = (1..=200).map(|i| ((i * 77) % 200 + 1) as f64).collect();
+        let r = s.finish(vec![]);
+        assert_eq!(r.round_trip_us_median, Some(100.0));
+        assert_eq!(r.round_trip_us_p99, Some(198.0));
+        assert_eq!(percentile(&[5.0], 0.99), Some(5.0));
     }
 }

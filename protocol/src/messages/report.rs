@@ -153,6 +153,11 @@ pub struct RobotStats {
     pub bad_messages: u64,
     /// Ticks the robot spent in damping mode.
     pub damped_ticks: u64,
+    /// Lockstep: median wall time from publishing this robot's sensor frame for a tick to
+    /// receiving its command for that tick, in µs (None in real time or without a command).
+    pub round_trip_us_median: Option<f64>,
+    /// 99th percentile of that round trip, in µs.
+    pub round_trip_us_p99: Option<f64>,
     /// The robot's final generalized position (base xyz, quaternion wxyz, 12 legs, 3 arm joints).
     pub final_qpos: Vec<f64>,
 }
