@@ -766,7 +766,9 @@ impl Scenario {
             .validate("robot")
             .map_err(|(f, v)| invalid(f, v))?;
         self.arm.validate("arm").map_err(|(f, v)| invalid(f, v))?;
-        if carriers >= 3 {
+        // The layout only matters when the robots share a payload (robots without one may stand
+        // anywhere).
+        if carriers >= 3 && self.payload != Payload::None {
             self.validate_team_layout()?;
         }
         Ok(())
