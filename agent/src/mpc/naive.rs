@@ -30,11 +30,11 @@
 //! The module also holds the small helpers the benchmark and the dump share: a synthetic
 //! standing [`Estimate`] and the JSON writer of one QP.
 
-use super::problem::{euler_rate_matrix, Layout, QpData, CCW_LEGS};
+use super::problem::{BaseDynamics, Layout, QpData, StageColumns, CCW_LEGS};
 use super::solver::{diagonal_csc, triplets_to_csc};
 use super::{MpcInput, MpcModel, MpcSettings, MpcStatus};
 use crate::estimator::Estimate;
-use crate::geometry::{rot_x, rot_y, rot_z, GRAVITY_M_S2};
+use crate::geometry::GRAVITY_M_S2;
 use crate::kinematics::LegKinematics;
 use crate::model::BodyModel;
 use clarabel::algebra::CscMatrix;
@@ -106,7 +106,7 @@ impl NaiveLayout {
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+    v.cross_matrix()
 }
 
 /// Whether `leg` touches down at stage `k` (in contact at k, not before).
@@ -142,78 +142,22 @@ pub fn assemble_naive(
     out.q.resize(layout.n_vars(), 0.0);
     let a = &mut out.a;
     let b = &mut out.b;
-    let i_inv = model
-        .inertia_b
-        .try_inverse()
-        .unwrap_or_else(Matrix3::identity);
-    let w_eta = euler_rate_matrix(&input.x0.theta);
-    let (roll0, pitch0) = (input.x0.theta.x, input.x0.theta.y);
-    let x0 = input.x0.to_array();
+    let base = BaseDynamics::new(input, model, dt);
 
     // ---- Dynamics: base rows as in problem.rs, then the foot rows of eq. (10) ----
     for k in 0..n_y {
-        let row = NaiveLayout::STAGE_EQ * k;
-        let c = input.contacts[k];
-        let xk1 = layout.state(k);
-        let xk = if k == 0 {
-            None
-        } else {
-            Some(layout.state(k - 1))
+        let at = StageColumns {
+            row: NaiveLayout::STAGE_EQ * k,
+            next: layout.state(k),
+            prev: k.checked_sub(1).map(|p| layout.state(p)),
         };
-        for i in 0..12 {
-            a.push((row + i, xk1 + i, 1.0));
-        }
-        let on_xk =
-            |a: &mut Vec<(usize, usize, f64)>, b: &mut Vec<f64>, r: usize, col: usize, v: f64| {
-                match xk {
-                    Some(xk) => a.push((row + r, xk + col, -v)),
-                    None => b[row + r] += v * x0[col],
-                }
-            };
-        for i in 0..12 {
-            on_xk(a, b, i, i, 1.0);
-        }
-        for i in 0..3 {
-            for j in 0..3 {
-                on_xk(a, b, i, 6 + j, dt * w_eta[(i, j)]);
-            }
-            on_xk(a, b, 3 + i, 9 + i, dt);
-        }
+        let row = at.row;
+        let xk = at.prev;
+        let c = input.contacts[k];
         let n_stance = c.iter().filter(|s| **s).count();
         let f_nom = Vector3::new(0.0, 0.0, m * g / n_stance.max(1) as f64);
-        let f_total = if n_stance == 0 {
-            Vector3::zeros()
-        } else {
-            Vector3::new(0.0, 0.0, m * g)
-        };
-        let rot = rot_z(input.lin_yaw[k]) * rot_y(pitch0) * rot_x(roll0);
-        let mk = dt * i_inv * rot.transpose();
+        let mk = base.rows(a, b, k, &at, n_stance);
         let r_lin = input.lin_r[k];
-        let ms_f = mk * skew(&f_total);
-        for i in 0..3 {
-            for j in 0..3 {
-                on_xk(a, b, 6 + i, 3 + j, ms_f[(i, j)]);
-            }
-        }
-        let c_r = -(ms_f * r_lin);
-        for i in 0..3 {
-            b[row + 6 + i] += c_r[i];
-        }
-        b[row + 11] -= dt * g;
-        // Arm disturbance as in problem.rs, eq. (12)/(13): ṙ gains dt·d_lin/m with
-        // d_lin,xy = f⁰ − k̄ (r_k − r⁰); ω gains M·d_ang, d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy (ψ_k − ψ⁰).
-        let dist = &input.disturbance;
-        for axis in 0..2 {
-            on_xk(a, b, 9 + axis, 3 + axis, -dt * dist.k_bar_xy[axis] / m);
-            b[row + 9 + axis] += dt / m * (dist.f0[axis] + dist.k_bar_xy[axis] * dist.r0[axis]);
-        }
-        b[row + 11] += dt / m * dist.f0.z;
-        let c_psi = dist.dist_sq * dist.k_bar_xy[1];
-        let m_tau = mk * (dist.tau0 + Vector3::new(0.0, 0.0, c_psi * dist.psi0));
-        for i in 0..3 {
-            on_xk(a, b, 6 + i, 2, -mk[(i, 2)] * c_psi);
-            b[row + 6 + i] += m_tau[i];
-        }
         for (leg, &stance) in c.iter().enumerate() {
             let fv = layout.force(k, leg);
             let p_ref = input.foot_ref[k][leg];

@@ -6,7 +6,7 @@
 //! in the same order, so a solver built once per pattern can be refreshed with `update_A`.
 
 use super::{BaseState, MpcInput, MpcModel, MpcSettings};
-use crate::geometry::{rot_z, GRAVITY_M_S2};
+use crate::geometry::{rot_x, rot_y, rot_z, GRAVITY_M_S2};
 use nalgebra::{Matrix3, Vector2, Vector3};
 
 /// Polygon order of the legs, counter-clockwise seen from above: FL, RL, RR, FR.
@@ -147,7 +147,117 @@ pub struct QpData {
 }
 
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+    v.cross_matrix()
+}
+
+/// Where stage k's dynamics rows and state columns are.
+pub(crate) struct StageColumns {
+    /// First row of the stage's 12 base-state equations.
+    pub row: usize,
+    /// First column of x_{k+1}.
+    pub next: usize,
+    /// First column of x_k (None at k = 0, where x₀ is data moved to b).
+    pub prev: Option<usize>,
+}
+
+/// What eq. (9)'s base rows need from one solve, whatever the QP layout (the tuned layout here,
+/// the naive one in `naive.rs`).
+pub(crate) struct BaseDynamics<'a> {
+    input: &'a MpcInput,
+    dt: f64,
+    m: f64,
+    i_inv: Matrix3<f64>,
+    w_eta: Matrix3<f64>,
+    x0: [f64; 12],
+}
+
+impl<'a> BaseDynamics<'a> {
+    pub(crate) fn new(input: &'a MpcInput, model: &MpcModel, dt: f64) -> Self {
+        Self {
+            input,
+            dt,
+            m: model.mass_kg,
+            i_inv: model
+                .inertia_b
+                .try_inverse()
+                .unwrap_or_else(Matrix3::identity),
+            w_eta: euler_rate_matrix(&input.x0.theta),
+            x0: input.x0.to_array(),
+        }
+    }
+
+    /// Stage k's rows of eq. (9) that do not depend on how forces and feet are laid out:
+    /// x_{k+1} − A x_k with Θ += dt W_η ω and r += dt ṙ, the moment of the nominal total force
+    /// (m g over `n_stance` feet) about the linearized CoM, gravity, and the arm disturbance of
+    /// eq. (11)–(14) eliminated as d_lin,xy = f⁰ − k̄ (r_k − r⁰), d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy
+    /// (ψ_k − ψ⁰). Returns M = dt I⁻¹ Rᵀ, which maps a moment to the ω increment, for the
+    /// caller's force and foot columns.
+    pub(crate) fn rows(
+        &self,
+        a: &mut Vec<(usize, usize, f64)>,
+        b: &mut [f64],
+        k: usize,
+        at: &StageColumns,
+        n_stance: usize,
+    ) -> Matrix3<f64> {
+        let (input, dt, m, g) = (self.input, self.dt, self.m, GRAVITY_M_S2);
+        let row = at.row;
+        for i in 0..12 {
+            a.push((row + i, at.next + i, 1.0));
+        }
+        // Coefficients on x_k (moved to b for k = 0).
+        let on_xk =
+            |a: &mut Vec<(usize, usize, f64)>, b: &mut [f64], r: usize, c: usize, v: f64| match at
+                .prev
+            {
+                Some(xk) => a.push((row + r, xk + c, -v)),
+                None => b[row + r] += v * self.x0[c],
+            };
+        for i in 0..12 {
+            on_xk(a, b, i, i, 1.0);
+        }
+        for i in 0..3 {
+            for j in 0..3 {
+                on_xk(a, b, i, 6 + j, dt * self.w_eta[(i, j)]); // Θ += dt W ω
+            }
+            on_xk(a, b, 3 + i, 9 + i, dt); // r += dt ṙ
+        }
+        let f_total = if n_stance == 0 {
+            Vector3::zeros()
+        } else {
+            Vector3::new(0.0, 0.0, m * g)
+        };
+        let (roll0, pitch0) = (input.x0.theta.x, input.x0.theta.y);
+        let rot = rot_z(input.lin_yaw[k]) * rot_y(pitch0) * rot_x(roll0);
+        let mk = dt * self.i_inv * rot.transpose();
+        // −(r_k − r̄_k) × F̄: coefficient M S(F̄) on r_k, constant −M S(F̄) r̄.
+        let ms_f = mk * skew(&f_total);
+        for i in 0..3 {
+            for j in 0..3 {
+                on_xk(a, b, 6 + i, 3 + j, ms_f[(i, j)]);
+            }
+        }
+        let c_r = -(ms_f * input.lin_r[k]);
+        for i in 0..3 {
+            b[row + 6 + i] += c_r[i];
+        }
+        b[row + 11] -= dt * g; // ṙ_z gains dt·g_z, g_z = −9.81
+                               // Arm disturbance, eq. (12)/(13): ṙ gains dt·d_lin/m with d_lin,xy = f⁰ − k̄ (r_k − r⁰).
+        let d = &input.disturbance;
+        for axis in 0..2 {
+            on_xk(a, b, 9 + axis, 3 + axis, -dt * d.k_bar_xy[axis] / m);
+            b[row + 9 + axis] += dt / m * (d.f0[axis] + d.k_bar_xy[axis] * d.r0[axis]);
+        }
+        b[row + 11] += dt / m * d.f0.z;
+        // ω gains M·d_ang, d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy (ψ_k − ψ⁰).
+        let c_psi = d.dist_sq * d.k_bar_xy[1];
+        let m_tau = mk * (d.tau0 + Vector3::new(0.0, 0.0, c_psi * d.psi0));
+        for i in 0..3 {
+            on_xk(a, b, 6 + i, 2, -mk[(i, 2)] * c_psi);
+            b[row + 6 + i] += m_tau[i];
+        }
+        mk
+    }
 }
 
 /// W_η(Θ): Euler-angle rates from body angular velocity (ZYX), Θ̇ = W_η ω^B (eq. 9).
@@ -186,83 +296,22 @@ pub fn assemble(
     out.q.resize(layout.n_vars, 0.0);
     let a = &mut out.a;
     let b = &mut out.b;
-    let i_inv = model
-        .inertia_b
-        .try_inverse()
-        .unwrap_or_else(Matrix3::identity);
-    let w_eta = euler_rate_matrix(&input.x0.theta);
-    let (roll0, pitch0) = (input.x0.theta.x, input.x0.theta.y);
-    let x0 = input.x0.to_array();
+    let base = BaseDynamics::new(input, model, dt);
 
     // ---- Dynamics, eq. (9), (10), (19): x_{k+1} − A x_k − B u_k − E ℓ = c_k ----
     for k in 0..n_y {
-        let row = 12 * k;
-        let xk1 = layout.state_var[k];
-        let xk = if k == 0 {
-            None
-        } else {
-            Some(layout.state_var[k - 1])
+        let at = StageColumns {
+            row: 12 * k,
+            next: layout.state_var[k],
+            prev: k.checked_sub(1).map(|p| layout.state_var[p]),
         };
-        for i in 0..12 {
-            a.push((row + i, xk1 + i, 1.0));
-        }
-        // Coefficients on x_k (moved to b for k = 0).
-        let on_xk =
-            |a: &mut Vec<(usize, usize, f64)>, b: &mut Vec<f64>, r: usize, c: usize, v: f64| {
-                match xk {
-                    Some(xk) => a.push((row + r, xk + c, -v)),
-                    None => b[row + r] += v * x0[c],
-                }
-            };
-        for i in 0..12 {
-            on_xk(a, b, i, i, 1.0);
-        }
-        for i in 0..3 {
-            for j in 0..3 {
-                on_xk(a, b, i, 6 + j, dt * w_eta[(i, j)]); // Θ += dt W ω
-            }
-            on_xk(a, b, 3 + i, 9 + i, dt); // r += dt ṙ
-        }
-        let stance: Vec<usize> = (0..4).filter(|l| layout.contacts[k][*l]).collect();
-        let n_st = stance.len().max(1) as f64;
-        let f_nom = Vector3::new(0.0, 0.0, m * g / n_st);
-        let f_total = if stance.is_empty() {
-            Vector3::zeros()
-        } else {
-            Vector3::new(0.0, 0.0, m * g)
-        };
-        let rot = rot_z(input.lin_yaw[k])
-            * crate::geometry::rot_y(pitch0)
-            * crate::geometry::rot_x(roll0);
-        let mk = dt * i_inv * rot.transpose();
+        let row = at.row;
+        let stance = layout.contacts[k];
+        let n_stance = stance.iter().filter(|s| **s).count();
+        let f_nom = Vector3::new(0.0, 0.0, m * g / n_stance.max(1) as f64);
+        let mk = base.rows(a, b, k, &at, n_stance);
         let r_lin = input.lin_r[k];
-        // −(r_k − r̄_k) × F̄: coefficient M S(F̄) on r_k, constant −M S(F̄) r̄.
-        let ms_f = mk * skew(&f_total);
-        for i in 0..3 {
-            for j in 0..3 {
-                on_xk(a, b, 6 + i, 3 + j, ms_f[(i, j)]);
-            }
-        }
-        let c_r = -(ms_f * r_lin);
-        for i in 0..3 {
-            b[row + 6 + i] += c_r[i];
-        }
-        b[row + 11] -= dt * g; // ṙ_z gains dt·g_z, g_z = −9.81
-                               // Arm disturbance, eq. (12)/(13): ṙ gains dt·d_lin/m with d_lin,xy = f⁰ − k̄ (r_k − r⁰).
-        let d = &input.disturbance;
-        for axis in 0..2 {
-            on_xk(a, b, 9 + axis, 3 + axis, -dt * d.k_bar_xy[axis] / m);
-            b[row + 9 + axis] += dt / m * (d.f0[axis] + d.k_bar_xy[axis] * d.r0[axis]);
-        }
-        b[row + 11] += dt / m * d.f0.z;
-        // ω gains M·d_ang, d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy (ψ_k − ψ⁰).
-        let c_psi = d.dist_sq * d.k_bar_xy[1];
-        let m_tau = mk * (d.tau0 + Vector3::new(0.0, 0.0, c_psi * d.psi0));
-        for i in 0..3 {
-            on_xk(a, b, 6 + i, 2, -mk[(i, 2)] * c_psi);
-            b[row + 6 + i] += m_tau[i];
-        }
-        for &leg in &stance {
+        for leg in (0..4).filter(|&l| stance[l]) {
             let fv = layout.force_var[k][leg].expect("stance force");
             let lever = foot_ref_at(layout, input, k, leg) - r_lin;
             let mt = mk * skew(&lever);
