@@ -21,6 +21,8 @@
 //! - [`stand`]: joint PD to the home pose with gravity compensation (τ = −Jᵀf + PD).
 //! - [`cmd_vel`]: the store of the leader's velocity windows (deterministic lookup by tick).
 //! - [`node`]: the agent's per-tick step: sensors in, joint command and telemetry out.
+//! - [`recovery`]: standing a robot up (rising first if it lies) when its agent joins a running
+//!   episode.
 #![warn(missing_docs)]
 
 pub mod arm;
@@ -36,6 +38,7 @@ pub mod lowlevel;
 pub mod model;
 pub mod mpc;
 pub mod node;
+pub mod recovery;
 pub mod stand;
 pub mod swing;
 pub mod terrain;

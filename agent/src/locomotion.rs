@@ -229,6 +229,24 @@ impl Locomotion {
         })
     }
 
+    /// Swing-leg torques tracking the foot reference `p`, `v` (world frame).
+    fn swing_leg(
+        &self,
+        est: &Estimate,
+        leg: usize,
+        p: &Vector3<f64>,
+        v: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        swing_torques(
+            est,
+            leg,
+            p,
+            v,
+            &self.settings.low_level,
+            self.model.leg_swing_mass_kg,
+        )
+    }
+
     /// Records the feet's ground contacts of this tick and refreshes the plane.
     fn update_terrain(&mut self, est: &Estimate, t: f64, stance: &[bool; 4]) {
         let pts = self.contact_pts.get_or_insert(est.feet_w);
@@ -427,14 +445,7 @@ impl Locomotion {
                     let mut p = self.swing_target[leg];
                     p.z -= LATE_SEARCH_SPEED_M_S * into;
                     let v = Vector3::new(0.0, 0.0, -LATE_SEARCH_SPEED_M_S);
-                    swing_torques(
-                        est,
-                        leg,
-                        &p,
-                        &v,
-                        &self.settings.low_level,
-                        self.model.leg_swing_mass_kg,
-                    )
+                    self.swing_leg(est, leg, &p, &v)
                 }
                 LegPhase::Stance { .. } => {
                     self.touched[leg] = true;
@@ -488,14 +499,7 @@ impl Locomotion {
                             self.gait.swing_s(),
                         ),
                     };
-                    swing_torques(
-                        est,
-                        leg,
-                        &p,
-                        &v,
-                        &self.settings.low_level,
-                        self.model.leg_swing_mass_kg,
-                    )
+                    self.swing_leg(est, leg, &p, &v)
                 }
             };
             tau[3 * leg..3 * leg + 3].copy_from_slice(torque.as_slice());

@@ -21,6 +21,7 @@ use clap::Parser;
 use pacc_agent::mpc::solver::Mpc;
 use pacc_agent::mpc::MpcPlan;
 use pacc_agent::node::{AgentStats, MpcRequest};
+use pacc_agent::recovery::{Recovery, RecoveryStep};
 use pacc_agent::Agent;
 use pacc_deploy::net::ZenohArgs;
 use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
@@ -29,7 +30,7 @@ use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::AgentReport;
 use pacc_protocol::messages::sim_to_agent::{SensorFrame, SimToAgent};
-use pacc_protocol::scenario::{ControllerKind, Scenario, StepMode};
+use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::{decode, encode, RobotId};
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -38,31 +39,12 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
-/// Shortest stand before walking again after joining a running episode, s of simulated time.
-const RECOVER_MIN_S: f64 = 1.0;
-/// Longest stand before walking again anyway, s of simulated time.
-const RECOVER_MAX_S: f64 = 4.0;
-/// Legs count as at home within this many radians of the home pose.
-const RECOVER_HOME_TOL_RAD: f64 = 0.15;
-/// The robot counts as still below this leg-joint speed, rad/s.
-const RECOVER_STILL_RAD_S: f64 = 0.5;
-/// A robot whose legs are further than this from home (any joint, rad) when it starts standing
-/// up is taken to be lying down and first rises through the crouch pose.
-const RISE_IF_OFF_HOME_RAD: f64 = 0.4;
-/// A robot whose legs get further than this from home while the stand controller holds it has
-/// collapsed (e.g. damped by the sim for stale commands): it rises again.
-const COLLAPSED_OFF_HOME_RAD: f64 = 0.8;
 /// The first frame a process sees counts as joining a running episode from this simulated time
 /// on (earlier: an ordinary start, the first frames having been skipped or dropped).
 const JOIN_AFTER_S: f64 = 0.5;
 /// After stale sensor data, frames must keep coming for this long (wall time) before the agent
 /// re-initialises from the newest; the robot stays safe meanwhile.
 const RESYNC: Duration = Duration::from_millis(100);
-/// Crouch pose of the rise (hip, thigh, calf), rad: feet under the hips, knees folded.
-const CROUCH_Q_RAD: [f64; 3] = [0.0, 1.3, -2.6];
-/// Durations of the two rise phases (legs to the crouch, crouch to home), s of simulated time.
-const RISE_PHASE_S: f64 = 1.0;
-
 /// Drives one robot of a scenario.
 #[derive(Parser, Debug)]
 #[command(name = "pacc-agent", version)]
@@ -98,54 +80,6 @@ struct Brain {
     recovery: Option<Recovery>,
 }
 
-/// Standing a robot up before it walks again.
-struct Recovery {
-    /// The stand controller (home pose, gravity compensation).
-    stand: Agent,
-    /// Simulated time the stand controller took over.
-    since: f64,
-    /// A lying robot first rises: joint positions and time at the start of the rise.
-    rise: Option<([f64; 12], f64)>,
-}
-
-impl Recovery {
-    /// Joint torques of the rise at `frame`, None once it is over: joint PD along a smooth path
-    /// from where the legs were to the crouch pose, then to the home pose.
-    fn rise_torques(&mut self, frame: &SensorFrame, scenario: &Scenario) -> Option<Vec<f64>> {
-        let (q0, t0) = self.rise?;
-        let t = frame.sim_time_s - t0;
-        if t >= 2.0 * RISE_PHASE_S {
-            self.rise = None;
-            self.since = frame.sim_time_s;
-            return None;
-        }
-        let smooth = |x: f64| {
-            let x = x.clamp(0.0, 1.0);
-            x * x * (3.0 - 2.0 * x)
-        };
-        let home = scenario.robot.home_q_rad;
-        let limits = scenario.robot.torque_limit_nm;
-        let c = &scenario.controller;
-        Some(
-            (0..12)
-                .map(|i| {
-                    let j = i % 3;
-                    let target = if t < RISE_PHASE_S {
-                        let a = smooth(t / RISE_PHASE_S);
-                        q0[i] + a * (CROUCH_Q_RAD[j] - q0[i])
-                    } else {
-                        let a = smooth(t / RISE_PHASE_S - 1.0);
-                        CROUCH_Q_RAD[j] + a * (home[j] - CROUCH_Q_RAD[j])
-                    };
-                    let tau = c.stand_kp_nm_per_rad * (target - frame.leg_q_rad[i])
-                        - c.stand_kd_nm_s_per_rad * frame.leg_dq_rad_s[i];
-                    tau.clamp(-limits[j], limits[j])
-                })
-                .collect(),
-        )
-    }
-}
-
 impl Brain {
     /// A fresh controller; `recover` (the frame it starts from): stand up first.
     fn new(scenario: &Scenario, id: RobotId, recover: Option<&SensorFrame>) -> Result<Self> {
@@ -172,17 +106,8 @@ impl Brain {
             None => None,
         };
         let recovery = match recover {
-            Some(f) if scenario.controller.kind != ControllerKind::Stand => {
-                let mut stand = scenario.clone();
-                stand.controller.kind = ControllerKind::Stand;
-                let lying = off_home(f, &scenario.robot.home_q_rad) > RISE_IF_OFF_HOME_RAD;
-                Some(Recovery {
-                    stand: Agent::new(&stand, id)?,
-                    since: f.sim_time_s,
-                    rise: lying.then_some((f.leg_q_rad, f.sim_time_s)),
-                })
-            }
-            _ => None,
+            Some(f) => Recovery::for_join(scenario, id, f)?,
+            None => None,
         };
         Ok(Self {
             agent,
@@ -194,30 +119,10 @@ impl Brain {
 
     fn on_window(&mut self, w: VelocityWindow) {
         if let Some(r) = &mut self.recovery {
-            r.stand.on_window(w);
+            r.on_window(w);
         }
         self.agent.on_window(w);
     }
-}
-
-/// The largest distance of a leg joint from its home angle, rad.
-fn off_home(frame: &SensorFrame, home: &[f64; 3]) -> f64 {
-    (0..12)
-        .map(|i| (frame.leg_q_rad[i] - home[i % 3]).abs())
-        .fold(0.0, f64::max)
-}
-
-/// Whether a standing-up robot is ready to walk: legs at home, still, trunk upright, feet down.
-fn stood_up(frame: &SensorFrame, home: &[f64; 3]) -> bool {
-    let [_, x, y, _] = frame.imu.quat_wxyz;
-    // z-z entry of the trunk rotation: cosine of the tilt.
-    let upright = 1.0 - 2.0 * (x * x + y * y) > 0.15f64.cos();
-    let at_home = (0..12).all(|i| (frame.leg_q_rad[i] - home[i % 3]).abs() < RECOVER_HOME_TOL_RAD);
-    let still = frame
-        .leg_dq_rad_s
-        .iter()
-        .all(|v| v.abs() < RECOVER_STILL_RAD_S);
-    upright && at_home && still && frame.foot_contact.iter().all(|c| *c)
 }
 
 fn merge(acc: &mut AgentStats, s: &AgentStats) {
@@ -357,7 +262,6 @@ fn main() -> Result<()> {
     let mut last_frame_at: Option<Instant> = None;
     let cmd_vel_wait = Duration::from_secs_f64(scenario.lockstep_timeout_s / 2.0);
     let stale_after = Duration::from_secs_f64((4.0 * scenario.stale_command_s).max(0.2));
-    let home = scenario.robot.home_q_rad;
     let reason = loop {
         if shutdown.requested() {
             break "interrupted".to_string();
@@ -447,7 +351,7 @@ fn main() -> Result<()> {
             let recover = (frame.sim_time_s >= JOIN_AFTER_S).then_some(&frame);
             merge(&mut stats, brain.agent.stats());
             brain = Brain::new(&scenario, id, recover)?;
-            let lying = brain.recovery.as_ref().is_some_and(|r| r.rise.is_some());
+            let lying = brain.recovery.as_ref().is_some_and(|r| r.rising());
             tracing::warn!(
                 tick = frame.tick,
                 lying,
@@ -495,49 +399,46 @@ fn main() -> Result<()> {
         if let Some(reason) = pending_shutdown {
             break reason;
         }
-        let rise = match &mut brain.recovery {
-            Some(r) => r.rise_torques(&frame, &scenario),
-            None => None,
-        };
-        if let Some(r) = brain.recovery.as_mut().filter(|r| r.rise.is_none()) {
-            let t = frame.sim_time_s - r.since;
-            let off = off_home(&frame, &home);
-            if off > COLLAPSED_OFF_HOME_RAD || (t >= RECOVER_MAX_S && off > RISE_IF_OFF_HOME_RAD) {
-                // Collapsed while standing, or still far from standing: rise again from here.
-                tracing::warn!(
-                    tick = frame.tick,
-                    off_home_rad = off,
-                    height_m = frame.ground_truth.pos_m[2],
-                    "not standing: rising again"
-                );
-                r.rise = Some((frame.leg_q_rad, frame.sim_time_s));
-            } else if t >= RECOVER_MAX_S || (t >= RECOVER_MIN_S && stood_up(&frame, &home)) {
-                tracing::warn!(
-                    tick = frame.tick,
-                    stood_s = t,
-                    standing = stood_up(&frame, &home),
-                    height_m = frame.ground_truth.pos_m[2],
-                    "stood up: walking again"
-                );
-                if let Some(r) = brain.recovery.take() {
-                    merge(&mut stats, r.stand.stats());
-                }
+        let step = brain.recovery.as_mut().map(|r| r.step(&frame));
+        let out = match step {
+            Some(RecoveryStep::Rise(tau_nm)) => {
+                let rise_cmd = JointCommand {
+                    robot: id,
+                    tick: frame.tick,
+                    mode: CommandMode::Torque,
+                    tau_nm,
+                };
+                command_pub.put(encode(&rise_cmd)).wait().map_err(z)?;
+                answered += 1;
+                continue;
             }
-        }
-        if let Some(tau_nm) = rise {
-            let rise_cmd = JointCommand {
-                robot: id,
-                tick: frame.tick,
-                mode: CommandMode::Torque,
-                tau_nm,
-            };
-            command_pub.put(encode(&rise_cmd)).wait().map_err(z)?;
-            answered += 1;
-            continue;
-        }
-        let out = match &mut brain.recovery {
-            Some(r) => r.stand.step(&frame),
-            None => {
+            Some(RecoveryStep::Stand {
+                output,
+                rising_again,
+            }) => {
+                if let Some(off) = rising_again {
+                    tracing::warn!(
+                        tick = frame.tick,
+                        off_home_rad = off,
+                        height_m = frame.ground_truth.pos_m[2],
+                        "not standing: rising again"
+                    );
+                }
+                output
+            }
+            step => {
+                if let Some(RecoveryStep::Done { stood_s, standing }) = step {
+                    tracing::warn!(
+                        tick = frame.tick,
+                        stood_s,
+                        standing,
+                        height_m = frame.ground_truth.pos_m[2],
+                        "stood up: walking again"
+                    );
+                    if let Some(r) = brain.recovery.take() {
+                        merge(&mut stats, r.stand().stats());
+                    }
+                }
                 if lockstep {
                     // Deterministic: a plan is installed exactly at its due tick.
                     if brain.agent.plan_due(frame.tick).is_some() {
@@ -568,7 +469,7 @@ fn main() -> Result<()> {
     };
     merge(&mut stats, brain.agent.stats());
     if let Some(r) = &brain.recovery {
-        merge(&mut stats, r.stand.stats());
+        merge(&mut stats, r.stand().stats());
     }
     let st = stats;
     let mut margins = st.zmp_margins_m.clone();

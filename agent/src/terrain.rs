@@ -118,15 +118,9 @@ impl TerrainEstimate {
             }
             p
         });
-        let plane = match (self.plane, fit) {
-            (None, Some(f)) => f,
-            (None, None) => {
-                let mean = contacts.iter().fold(Vector3::zeros(), |a, p| a + p) / 4.0;
-                GroundPlane {
-                    centre: mean,
-                    gradient: Vector2::zeros(),
-                }
-            }
+        let centre = contacts.iter().fold(Vector3::zeros(), |a, p| a + p) / 4.0;
+        let gradient = match (self.plane, fit) {
+            (None, fit) => fit.map_or(Vector2::zeros(), |f| f.gradient),
             (Some(old), fit) => {
                 let alpha = if self.time_constant_s > 0.0 {
                     1.0 - (-dt / self.time_constant_s).exp()
@@ -134,14 +128,10 @@ impl TerrainEstimate {
                     1.0
                 };
                 let target = fit.map_or(old.gradient, |f| f.gradient);
-                let mean = contacts.iter().fold(Vector3::zeros(), |a, p| a + p) / 4.0;
-                let gradient = old.gradient + alpha * (target - old.gradient);
-                GroundPlane {
-                    centre: mean,
-                    gradient,
-                }
+                old.gradient + alpha * (target - old.gradient)
             }
         };
+        let plane = GroundPlane { centre, gradient };
         self.plane = Some(plane);
         plane
     }
