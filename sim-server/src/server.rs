@@ -387,6 +387,9 @@ pub fn run(
     let period = Duration::from_secs_f64(scenario.control_dt_s);
     let stale_ticks = (scenario.stale_command_s / scenario.control_dt_s).ceil() as u64;
     let mut max_wait = Duration::ZERO;
+    // Lockstep ticks whose wait ended on `lockstep_timeout_s` rather than on every live agent's
+    // answer (an agent's death ends the wait through its liveliness, not through a timeout).
+    let mut lockstep_timeouts = 0u64;
     let mut next_wall = Instant::now();
     if stop_reason.is_none() {
         tracing::info!(total_ticks = total, mode = ?scenario.step_mode, "running");
@@ -438,7 +441,11 @@ pub fn run(
                             break;
                         }
                         let now = Instant::now();
-                        if now >= deadline || shutdown.requested() {
+                        if now >= deadline {
+                            lockstep_timeouts += 1;
+                            break;
+                        }
+                        if shutdown.requested() {
                             break;
                         }
                         if let Ok(ev) = rx.recv_timeout(deadline - now) {
@@ -456,14 +463,13 @@ pub fn run(
                     max_wait = max_wait.max(waited);
                     for (i, s) in slots.iter_mut().enumerate() {
                         match s.pending.take() {
-                            Some(c) => apply(&mut world, i, s, &c),
+                            Some(c) => apply(&mut world, i, &mut s.commanded, &mut s.stats, &c),
                             None => {
                                 s.stats.missed_ticks += 1;
                                 // Hold the last command of a live agent; damp a robot whose agent is gone.
                                 match (&s.last, s.live) {
                                     (Some((c, _)), true) => {
-                                        let c = c.clone();
-                                        apply(&mut world, i, s, &c)
+                                        apply(&mut world, i, &mut s.commanded, &mut s.stats, c)
                                     }
                                     _ => damp(&mut world, i, s, tick, scenario, waited),
                                 }
@@ -510,7 +516,7 @@ pub fn run(
                                 now.duration_since(*at) <= stale
                                     && tick.saturating_sub(c.tick) <= stale_ticks
                             });
-                        match s.last.clone() {
+                        match &s.last {
                             Some((c, _)) if fresh => {
                                 if let Some(since) = s.stale_since.take() {
                                     let pos = world.base_pose(i).pos_m;
@@ -528,7 +534,7 @@ pub fn run(
                                 if c.tick != tick {
                                     s.stats.missed_ticks += 1;
                                 }
-                                apply(&mut world, i, s, &c)
+                                apply(&mut world, i, &mut s.commanded, &mut s.stats, c)
                             }
                             last => {
                                 if s.stale_since.is_none() && s.commanded {
@@ -536,7 +542,7 @@ pub fn run(
                                     tracing::warn!(
                                         robot = %s.id,
                                         tick,
-                                        last_command_tick = last.map(|(c, _)| c.tick),
+                                        last_command_tick = last.as_ref().map(|(c, _)| c.tick),
                                         live = s.live,
                                         x_m = pos[0],
                                         y_m = pos[1],
@@ -654,6 +660,7 @@ pub fn run(
         sim_time_s = report.sim_time_s,
         wall_time_s = wall,
         max_lockstep_wait_ms = max_wait.as_secs_f64() * 1e3,
+        lockstep_timeouts,
         steps_per_s = report.physics_steps as f64 / wall.max(1e-9),
         live_agents = ?live,
         "finished: {reason}"
@@ -688,13 +695,21 @@ fn damp(
     }
 }
 
-fn apply(world: &mut World, i: usize, s: &mut RobotSlot, c: &JointCommand) {
-    s.commanded = true;
+/// Applies `c` to robot `i`. Takes the slot's fields rather than the slot, so that the slot's
+/// own last command can be applied without a copy.
+fn apply(
+    world: &mut World,
+    i: usize,
+    commanded: &mut bool,
+    stats: &mut StatsAccumulator,
+    c: &JointCommand,
+) {
+    *commanded = true;
     match c.mode {
         CommandMode::Torque => world.set_torques(i, &c.tau_nm),
         CommandMode::Damp => {
             world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
-            s.stats.damped_ticks += 1;
+            stats.damped_ticks += 1;
         }
     }
 }

@@ -263,11 +263,6 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
         latency_ticks <= 50.0 && latency_s <= 0.1,
         "damped {latency_ticks} ticks ({latency_s} s) after the agent was lost"
     );
-    // The tick the agent died in ended on the liveliness loss, not on the 2 s lockstep timeout.
-    assert!(
-        tick_wait_ms < 1000.0,
-        "the sim waited {tick_wait_ms} ms in the tick the agent died"
-    );
     println!(
         "agent killed: lost at tick {lost_tick}, damped at tick {damped_tick} \
          ({latency_ticks} ticks, {latency_s} s), tick wait {tick_wait_ms:.1} ms"
@@ -306,10 +301,14 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
         missed >= rejoin_tick - lost_tick && missed <= rejoin_tick - lost_tick + 1.0,
         "missed ticks {missed}, lost {lost_tick}, rejoined {rejoin_tick}: {r}"
     );
-    // No tick waited out the 2 s lockstep timeout: not at the loss, not at the rejoin.
+    // No tick waited out the lockstep timeout: the wait of the tick the agent died in ended on
+    // the liveliness loss, and the rejoin needed none either.
     let finished = wait_line(&sim, "finished", 1);
-    let max_wait = num(&finished, "max_lockstep_wait_ms");
-    assert!(max_wait < 1000.0, "a tick waited {max_wait} ms");
+    assert_eq!(
+        num(&finished, "lockstep_timeouts"),
+        0.0,
+        "lockstep waits that timed out: {finished}"
+    );
     assert!(f(r, "damped_ticks") >= missed, "{r}");
     let stop = agent2.log_lines("agent stopping");
     let answered = num(stop.first().expect("agent stop line"), "answered");
