@@ -113,11 +113,6 @@ fn forward<T: serde::de::DeserializeOwned + 'static>(
     }
 }
 
-fn free_port() -> Result<u16> {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").context("finding a free loopback port")?;
-    Ok(l.local_addr()?.port())
-}
-
 fn default_world(name: &str) -> String {
     let clean: String = name
         .chars()
@@ -210,7 +205,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         None => {
             let port = match args.port {
                 Some(p) => p,
-                None => free_port()?,
+                None => crate::net::free_loopback_port()?,
             };
             (
                 ZenohArgs {

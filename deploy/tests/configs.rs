@@ -8,9 +8,12 @@
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+
 use std::time::Duration;
 use zenoh::Wait;
+
+mod common;
+use common::{free_port, sample_flows};
 
 fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("zenoh")
@@ -380,14 +383,6 @@ fn acl_files_hold_one_policy_that_confines_each_agent_to_its_robot() {
     assert!(agents >= 3, "at least three agents (teams of three)");
 }
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
 fn set(c: &mut zenoh::Config, key: &str, value: &str) {
     c.insert_json5(key, value)
         .unwrap_or_else(|e| panic!("{key} = {value}: {e}"));
@@ -418,23 +413,8 @@ fn mesh(hub: &str, member: &str) {
     let a = open_member();
     let b = open_member();
     let key = format!("pacc/configs-test-{}-{port}/clock", std::process::id());
-    let (tx, rx) = mpsc::channel();
-    let _sub = b
-        .declare_subscriber(&key)
-        .callback(move |s| {
-            let _ = tx.send(s.payload().to_bytes().to_vec());
-        })
-        .wait()
-        .expect("subscriber");
-    let publisher = a.declare_publisher(key.clone()).wait().expect("publisher");
-    let deadline = std::time::Instant::now() + Duration::from_secs(2);
-    let mut got = false;
-    while !got && std::time::Instant::now() < deadline {
-        publisher.put("tick").wait().expect("put");
-        got = rx.recv_timeout(Duration::from_millis(50)).is_ok();
-    }
     assert!(
-        got,
+        sample_flows(&a, &b, &key),
         "{member}: a peer's sample did not reach the other peer"
     );
     // The two peers are linked directly (gossip), not only through the hub.

@@ -9,13 +9,8 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
+mod common;
+use common::{free_port, sample_flows};
 
 #[test]
 fn pacc_router_routes_between_clients_and_stops_on_sigint() {
@@ -65,22 +60,10 @@ fn pacc_router_routes_between_clients_and_stops_on_sigint() {
     };
     let (a, b) = (client(), client());
     let key = format!("pacc/router-test-{port}/clock");
-    let (stx, samples) = mpsc::channel();
-    let _sub = b
-        .declare_subscriber(&key)
-        .callback(move |s| {
-            let _ = stx.send(s.payload().to_bytes().to_vec());
-        })
-        .wait()
-        .expect("subscriber");
-    let publisher = a.declare_publisher(key.clone()).wait().expect("publisher");
-    let deadline = Instant::now() + Duration::from_secs(2);
-    let mut got = false;
-    while !got && Instant::now() < deadline {
-        publisher.put("tick").wait().expect("put");
-        got = samples.recv_timeout(Duration::from_millis(50)).is_ok();
-    }
-    assert!(got, "no sample through pacc router within 2 s");
+    assert!(
+        sample_flows(&a, &b, &key),
+        "no sample through pacc router within 2 s"
+    );
     for s in [a, b] {
         let _ = s.close().wait();
     }

@@ -2,8 +2,8 @@
 //!
 //! 1. **Round trips.** Every message type that travels on a key (`SimToAgent::Sensors` with a
 //!    fully filled `SensorFrame`, `SimToAgent::Shutdown`, `JointCommand`, `VelocityWindow`,
-//!    `Clock`, `Telemetry`, `AgentReport`, `GroundTruth`, `SimReport`) decodes to exactly the
-//!    value that was encoded, including extreme values (`u64::MAX`, robot 65535, −0.0,
+//!    `Clock`, `Telemetry`, `AgentReport`, `GroundTruth`, `PayloadTruth`, `SimReport`) decodes to
+//!    exactly the value that was encoded, including extreme values (`u64::MAX`, robot 65535, −0.0,
 //!    subnormals) and NaN bit patterns.
 //! 2. **The layout is the documented one.** Golden byte strings pin the envelope (`u16` version,
 //!    little endian) and postcard's encoding (varints, 8-byte little-endian `f64`, one-byte bools,
@@ -15,9 +15,12 @@
 //!    anything over `MAX_MESSAGE_BYTES` is `Oversized` (while a message of exactly that size is
 //!    accepted).
 //! 4. **Fuzzing (deterministic).** With a self-written xorshift PRNG and fixed seeds, 20,000
-//!    random byte strings per message type and random single-byte mutations of every valid
-//!    encoding never make `decode` panic; anything with a wrong header is `WrongVersion`,
-//!    and anything that does decode re-encodes to a canonical form that decodes to itself.
+//!    random byte strings per message type, random single-byte mutations and random byte
+//!    insertions and deletions of every valid encoding never make `decode` panic; anything with
+//!    a wrong header is `WrongVersion`, anything that decodes passes through the type's
+//!    `validate()` (where it has one) without a panic and re-encodes to a canonical form that
+//!    decodes to itself. The types are every one a process decodes (`decode::<T>` in the
+//!    sim-server, the agent, the leader and the launcher's recorder).
 //! 5. **`validate()`** refuses what decoding cannot: a `JointCommand` in torque mode without
 //!    exactly 12 finite torques (damping mode needs none), a `SensorFrame` with a non-finite
 //!    number in any of its 51 `f64` slots or a non-unit quaternion, a `VelocityWindow` that is
@@ -28,7 +31,7 @@ use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{
-    AgentReport, GroundTruth, PayloadStats, RobotStats, SimReport, Telemetry,
+    AgentReport, GroundTruth, PayloadStats, PayloadTruth, RobotStats, SimReport, Telemetry,
 };
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::{Role, StepMode};
@@ -216,6 +219,25 @@ fn sim_report_completed() -> SimReport {
     }
 }
 
+fn payload_truth() -> PayloadTruth {
+    PayloadTruth {
+        tick: 4200,
+        sim_time_s: 8.4,
+        pos_m: [1.0, -0.2, 0.21],
+        bottom_z_m: 0.19,
+        touching_ground: false,
+        human: Some([2.0, 0.0, 0.3, 0.1]),
+    }
+}
+
+fn payload_truth_alone() -> PayloadTruth {
+    PayloadTruth {
+        touching_ground: true,
+        human: None,
+        ..payload_truth()
+    }
+}
+
 fn shutdown() -> SimToAgent {
     SimToAgent::Shutdown {
         reason: "run finished".into(),
@@ -227,8 +249,41 @@ fn shutdown() -> SimToAgent {
 // ---------------------------------------------------------------------------------------------
 
 /// Decodes `bytes` as `T` and, when that succeeds, returns the value's re-encoding.
-fn decode_reencode<T: Serialize + DeserializeOwned>(bytes: &[u8]) -> Result<Vec<u8>, DecodeError> {
-    decode::<T>(bytes).map(|v| encode(&v))
+/// The receiver-side check a process runs after decoding (nothing for types without one).
+trait Received {
+    fn received(&self) {}
+}
+impl Received for JointCommand {
+    fn received(&self) {
+        let _ = self.validate();
+    }
+}
+impl Received for VelocityWindow {
+    fn received(&self) {
+        let _ = self.validate();
+    }
+}
+impl Received for SimToAgent {
+    fn received(&self) {
+        if let SimToAgent::Sensors(f) = self {
+            let _ = f.validate();
+        }
+    }
+}
+impl Received for Clock {}
+impl Received for Telemetry {}
+impl Received for AgentReport {}
+impl Received for GroundTruth {}
+impl Received for PayloadTruth {}
+impl Received for SimReport {}
+
+fn decode_reencode<T: Serialize + DeserializeOwned + Received>(
+    bytes: &[u8],
+) -> Result<Vec<u8>, DecodeError> {
+    decode::<T>(bytes).map(|v| {
+        v.received();
+        encode(&v)
+    })
 }
 
 /// One message type: its name, valid encodings, and a decoder into that type.
@@ -239,7 +294,7 @@ struct Kind {
 }
 
 fn kinds() -> Vec<Kind> {
-    fn kind<T: Serialize + DeserializeOwned>(name: &'static str, samples: &[T]) -> Kind {
+    fn kind<T: Serialize + DeserializeOwned + Received>(name: &'static str, samples: &[T]) -> Kind {
         Kind {
             name,
             valid: samples.iter().map(encode).collect(),
@@ -255,6 +310,7 @@ fn kinds() -> Vec<Kind> {
         kind("Telemetry", &[telemetry()]),
         kind("AgentReport", &[agent_report()]),
         kind("GroundTruth", &[ground_truth()]),
+        kind("PayloadTruth", &[payload_truth(), payload_truth_alone()]),
         kind("SimReport", &[sim_report(), sim_report_completed()]),
     ]
 }
@@ -961,6 +1017,34 @@ fn single_byte_mutations_never_panic() {
     }
 }
 
+#[test]
+fn byte_insertions_and_deletions_never_panic() {
+    const EDITS: usize = 2_000;
+    for (k, kind) in kinds().iter().enumerate() {
+        let mut rng = XorShift::new(0x1d5e_ed17 ^ ((k as u64) << 24));
+        for valid in &kind.valid {
+            for i in 0..EDITS {
+                let mut bytes = valid.clone();
+                // 1–4 bytes inserted or deleted past the header, at a random place.
+                let n = 1 + rng.below(4);
+                let at = 2 + rng.below(valid.len() - 1);
+                let what = if i % 2 == 0 {
+                    for _ in 0..n {
+                        bytes.insert(at.min(bytes.len()), rng.byte());
+                    }
+                    format!("insertion #{i} ({n} bytes at {at})")
+                } else {
+                    let end = (at + n).min(bytes.len());
+                    bytes.drain(at.min(end)..end);
+                    format!("deletion #{i} ({n} bytes at {at})")
+                };
+                let r = decode_no_panic(kind, &bytes, &what);
+                check_outcome(kind, &bytes, &r, &what);
+            }
+        }
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // 5. validate()
 // ---------------------------------------------------------------------------------------------
@@ -1086,15 +1170,7 @@ fn velocity_window_validation_and_coverage() {
 
 #[test]
 fn payload_truth_round_trips_and_refuses_bad_input() {
-    use pacc_protocol::messages::report::PayloadTruth;
-    let p = PayloadTruth {
-        tick: 4200,
-        sim_time_s: 8.4,
-        pos_m: [1.0, -0.2, 0.21],
-        bottom_z_m: 0.19,
-        touching_ground: false,
-        human: Some([2.0, 0.0, 0.3, 0.1]),
-    };
+    let p = payload_truth();
     let bytes = encode(&p);
     assert_eq!(decode::<PayloadTruth>(&bytes), Ok(p));
     for n in 0..bytes.len() {

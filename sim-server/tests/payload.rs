@@ -1,6 +1,7 @@
 //! Payload physics of the sim-server: the rigid bar hangs from both hooks and the hook-force
 //! ground truth (what `diag` publishes) carries its weight with the right sign; the rope
-//! payload hangs below the hooks without touching the ground.
+//! payload hangs below the hooks without touching the ground; a frame or ropes shared by three
+//! robots hang evenly from all three.
 
 use pacc_protocol::scenario::Scenario;
 use pacc_sim::world::World;
@@ -57,4 +58,53 @@ fn rope_payload_hangs_clear_of_the_ground() {
     stand_for(&mut w, &s, 2.0);
     let p = w.payload_state().unwrap();
     assert!(!p.touching_ground && p.bottom_z_m > 0.05, "{p:?}");
+}
+
+/// Leader at the origin (arm back), followers at (x, ±y) (arms front).
+fn team(x: f64, y: f64, payload: &str) -> Scenario {
+    Scenario::from_toml(&format!(
+        "name = \"team\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = {y} }}\n[[robots]]\nid = 2\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = -{y} }}\n[payload]\n{payload}\n"
+    ))
+    .unwrap()
+}
+
+#[test]
+fn three_hooks_share_the_frame_weight_equally() {
+    let s = team(-2.04, 0.5, "kind = \"rigid_bar\"\nmass_kg = 10.5");
+    let mut w = World::new(&s).unwrap();
+    // The fitted frame starts at rest in its loaded equilibrium.
+    let p0 = w.payload_state().unwrap();
+    stand_for(&mut w, &s, 2.0);
+    let f = w.hook_forces();
+    assert_eq!(f.len(), 3);
+    let fz: f64 = f.iter().map(|(_, f)| f[2]).sum();
+    assert!((fz + 10.5 * 9.81).abs() < 3.0, "Σ fz = {fz}: {f:?}");
+    for (c, fi) in &f {
+        assert!(
+            (fi[2] + 3.5 * 9.81).abs() < 6.0,
+            "{c:?} carries {} N: {f:?}",
+            -fi[2]
+        );
+    }
+    let p = w.payload_state().unwrap();
+    assert!(!p.touching_ground && p.bottom_z_m > 0.1, "{p:?}");
+    // The hub stays the frame's centre, between the followers and behind the leader.
+    assert!(
+        p.pos_m[1].abs() < 0.02 && (p.pos_m[0] - p0.pos_m[0]).abs() < 0.05,
+        "{p0:?} → {p:?}"
+    );
+}
+
+#[test]
+fn three_ropes_hold_the_payload_clear_of_the_ground() {
+    let s = team(
+        -1.6,
+        0.4,
+        "kind = \"rope\"\nmass_kg = 3.0\nrope_length_m = 0.3",
+    );
+    let mut w = World::new(&s).unwrap();
+    stand_for(&mut w, &s, 2.0);
+    let p = w.payload_state().unwrap();
+    assert!(!p.touching_ground && p.bottom_z_m > 0.02, "{p:?}");
+    assert_eq!(w.hook_forces().len(), 0, "ropes are tendons, not hooks");
 }

@@ -77,6 +77,55 @@ pub fn pacc_run(scenario: &Path, out: &Path, extra: &[&str]) -> Result<RunOutcom
     })
 }
 
+/// Runs the shipped scenario `deploy/scenarios/<file>` into `out_dir(name)` with `extra` flags,
+/// one run at a time per test binary (the runs would otherwise compete for the two cores), and
+/// asserts that it exited 0 and completed. Returns the metrics and the output folder.
+pub fn run_shipped(file: &str, name: &str, extra: &[&str]) -> (Value, PathBuf) {
+    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir(name);
+    let r = pacc_run(
+        &workspace().join("deploy/scenarios").join(file),
+        &out,
+        extra,
+    )
+    .expect("pacc run");
+    assert_eq!(
+        r.code,
+        Some(0),
+        "{file} failed: {}\nsim log:\n{}\nagent-0 log:\n{}",
+        r.stderr,
+        log(&out, "sim"),
+        log(&out, "agent-0")
+    );
+    let m = r.metrics.expect("metrics");
+    assert_eq!(m["completed"], true, "{m}");
+    (m, out)
+}
+
+/// The number `key` of a metrics entry; panics naming the key when it is missing.
+pub fn num(r: &Value, key: &str) -> f64 {
+    r[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {r}"))
+}
+
+/// The Zenoh keys robot `id`'s agent subscribes to, from the line it logs at start-up.
+pub fn agent_subscriptions(out: &Path, id: u16) -> Vec<String> {
+    let text = log(out, &format!("agent-{id}"));
+    let line = text
+        .lines()
+        .find(|l| l.contains("subscriptions:"))
+        .unwrap_or_else(|| panic!("no subscription line in agent-{id} log"));
+    line.split("subscriptions:")
+        .nth(1)
+        .unwrap_or_default()
+        .split_whitespace()
+        .filter(|k| k.starts_with("pacc/"))
+        .map(str::to_string)
+        .collect()
+}
+
 /// The per-robot entries of a metrics document.
 pub fn robots(metrics: &Value) -> Result<Vec<Value>> {
     match metrics.get("robots").and_then(Value::as_array) {

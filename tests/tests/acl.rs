@@ -16,6 +16,7 @@
 
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::{RobotId, WorldName};
+use pacc_tests::free_port;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -33,14 +34,6 @@ fn repo() -> PathBuf {
 
 fn shipped(name: &str) -> PathBuf {
     repo().join("deploy/zenoh").join(name)
-}
-
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .expect("a free loopback port")
-        .local_addr()
-        .expect("local addr")
-        .port()
 }
 
 fn tempdir(tag: &str) -> PathBuf {

@@ -8,38 +8,12 @@
 //! estimate of eq. (6)–(8) matches the simulator's true hook force (error bounds below); and the
 //! follower's agent subscribes to no key but its own robot's.
 
-use pacc_tests::{log, out_dir, pacc_run, robots, workspace};
+use pacc_tests::{agent_subscriptions, num as f, robots, run_shipped};
 use serde_json::Value;
 use std::path::Path;
-use std::sync::Mutex;
-
-static SERIAL: Mutex<()> = Mutex::new(());
 
 fn run(scenario: &str, name: &str) -> (Value, std::path::PathBuf) {
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let out = out_dir(name);
-    let r = pacc_run(
-        &workspace().join("deploy/scenarios").join(scenario),
-        &out,
-        &[],
-    )
-    .expect("pacc run");
-    assert_eq!(
-        r.code,
-        Some(0),
-        "{scenario} failed: {}\nsim log:\n{}",
-        r.stderr,
-        log(&out, "sim")
-    );
-    let m = r.metrics.expect("metrics");
-    assert_eq!(m["completed"], true);
-    (m, out)
-}
-
-fn f(r: &Value, key: &str) -> f64 {
-    r[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing in {r}"))
+    run_shipped(scenario, name, &[])
 }
 
 fn assert_carried(m: &Value, min_payload_height: f64) {
@@ -189,18 +163,8 @@ fn hr_rigid_bar_on_flat_ground() {
 
 /// The follower's agent logs the complete list of keys it subscribes to: all must be its own.
 fn assert_follower_reads_only_its_own_keys(out: &Path) {
-    let text = log(out, "agent-1");
-    let line = text
-        .lines()
-        .find(|l| l.contains("subscriptions:"))
-        .expect("subscription line in agent-1 log");
-    let keys: Vec<&str> = line
-        .split("subscriptions:")
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .filter(|k| k.starts_with("pacc/"))
-        .collect();
+    let keys = agent_subscriptions(out, 1);
+    let line = keys.join(" ");
     // Its own sensors and velocity windows, plus the sim's liveliness (which carries no data of
     // any robot): nothing of the leader's.
     assert_eq!(keys.len(), 3, "{line}");

@@ -8,24 +8,11 @@
 //!
 //! Run with `cargo build --release --workspace --bins && cargo test --release -p pacc-tests`.
 
-use pacc_tests::{log, out_dir, pacc_run, robots, workspace};
+use pacc_tests::{out_dir, pacc_run, robots, run_shipped, workspace};
 use serde_json::Value;
 
 fn stand_run(name: &str) -> Value {
-    let scenario = workspace().join("deploy/scenarios/stand.toml");
-    let out = out_dir(name);
-    let run = pacc_run(&scenario, &out, &["--duration-s", "5"]).expect("pacc run");
-    let metrics = run
-        .metrics
-        .unwrap_or_else(|| panic!("no metrics.json; stderr:\n{}", run.stderr));
-    assert_eq!(
-        run.code,
-        Some(0),
-        "pacc failed: {}\nsim log:\n{}",
-        run.stderr,
-        log(&out, "sim")
-    );
-    metrics
+    run_shipped("stand.toml", name, &["--duration-s", "5"]).0
 }
 
 #[test]

@@ -10,8 +10,9 @@
 //! follower subscribes to another robot's keys. Also: an impossible team layout is refused
 //! before anything starts, naming the field.
 
-use pacc_tests::{log, out_dir, pacc_run, robots, workspace};
-use serde_json::Value;
+use pacc_tests::{
+    agent_subscriptions, num as f, out_dir, pacc_run, robots, run_shipped, workspace,
+};
 use std::path::Path;
 
 /// Commanded leader distance: 17 s at 0.1 m/s.
@@ -20,12 +21,6 @@ const COMMANDED_M: f64 = 1.7;
 const MIN_DISTANCE_M: f64 = 1.5;
 /// Frame mass in the scenario.
 const FRAME_KG: f64 = 10.5;
-
-fn f(r: &Value, key: &str) -> f64 {
-    r[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing in {r}"))
-}
 
 /// Mean true hook force (x, y, z, world frame) of `robot` after `from_s`, from the ground truth.
 fn mean_hook_force(out: &Path, robot: u16, from_s: f64) -> [f64; 3] {
@@ -64,18 +59,8 @@ fn mean_hook_force(out: &Path, robot: u16, from_s: f64) -> [f64; 3] {
 /// Every key robot `id`'s agent subscribes to (logged by the agent at start-up) is either one of
 /// its own robot's keys or not a robot key at all: it learns nothing about its team mates.
 fn assert_reads_no_other_robot(out: &Path, id: u16, team: &[u16]) {
-    let text = log(out, &format!("agent-{id}"));
-    let line = text
-        .lines()
-        .find(|l| l.contains("subscriptions:"))
-        .unwrap_or_else(|| panic!("no subscription line in agent-{id} log"));
-    let keys: Vec<&str> = line
-        .split("subscriptions:")
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .filter(|k| k.starts_with("pacc/"))
-        .collect();
+    let keys = agent_subscriptions(out, id);
+    let line = keys.join(" ");
     assert!(
         keys.iter().any(|k| k.contains(&format!("/robot/{id}/"))),
         "{line}"
@@ -92,22 +77,7 @@ fn assert_reads_no_other_robot(out: &Path, id: u16, team: &[u16]) {
 
 #[test]
 fn three_robots_carry_one_frame_on_flat_ground() {
-    let out = out_dir("team3-flat");
-    let r = pacc_run(
-        &workspace().join("deploy/scenarios/team3-flat.toml"),
-        &out,
-        &[],
-    )
-    .expect("pacc run");
-    assert_eq!(
-        r.code,
-        Some(0),
-        "team3-flat failed: {}\nsim log:\n{}",
-        r.stderr,
-        log(&out, "sim")
-    );
-    let m = r.metrics.expect("metrics");
-    assert_eq!(m["completed"], true, "{m}");
+    let (m, out) = run_shipped("team3-flat.toml", "team3-flat", &[]);
     assert!(f(&m, "sim_time_s") <= 20.0 + 1e-6, "keep it short for CI");
     let rs = robots(&m).unwrap();
     assert_eq!(rs.len(), 3);

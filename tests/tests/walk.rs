@@ -9,37 +9,11 @@
 //!
 //! The runs are serialized (one lock) so that they do not compete for the two cores.
 
-use pacc_tests::{log, out_dir, pacc_run, robots, workspace};
+use pacc_tests::{num as f, robots, run_shipped};
 use serde_json::Value;
-use std::sync::Mutex;
-
-static SERIAL: Mutex<()> = Mutex::new(());
 
 fn run(scenario: &str, name: &str, extra: &[&str]) -> Value {
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let out = out_dir(name);
-    let r = pacc_run(
-        &workspace().join("deploy/scenarios").join(scenario),
-        &out,
-        extra,
-    )
-    .expect("pacc run");
-    assert_eq!(
-        r.code,
-        Some(0),
-        "{scenario} failed: {}\nagent log:\n{}",
-        r.stderr,
-        log(&out, "agent-0")
-    );
-    let m = r.metrics.expect("metrics");
-    assert_eq!(m["completed"], true);
-    m
-}
-
-fn f(r: &Value, key: &str) -> f64 {
-    r[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} missing in {r}"))
+    run_shipped(scenario, name, extra).0
 }
 
 fn assert_upright(r: &Value) {

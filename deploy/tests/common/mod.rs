@@ -1,0 +1,35 @@
+//! Helpers shared by the deploy crate's integration tests.
+
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+/// A free TCP port on loopback (bound then released).
+pub fn free_port() -> u16 {
+    pacc_deploy::net::free_loopback_port().expect("a free loopback port")
+}
+
+/// Whether a sample put by `from` on `key` reaches a subscriber declared on `to` within 2 s.
+/// The put is repeated while waiting, since a link that is still forming may drop the first.
+pub fn sample_flows(from: &zenoh::Session, to: &zenoh::Session, key: &str) -> bool {
+    let (tx, rx) = mpsc::channel();
+    let _sub = to
+        .declare_subscriber(key)
+        .callback(move |s| {
+            let _ = tx.send(s.payload().to_bytes().to_vec());
+        })
+        .wait()
+        .expect("subscriber");
+    let publisher = from
+        .declare_publisher(key.to_string())
+        .wait()
+        .expect("publisher");
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < deadline {
+        publisher.put("tick").wait().expect("put");
+        if rx.recv_timeout(Duration::from_millis(50)).is_ok() {
+            return true;
+        }
+    }
+    false
+}
