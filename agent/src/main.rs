@@ -238,8 +238,10 @@ fn main() -> Result<()> {
         .congestion_control(command_cc)
         .wait()
         .map_err(z)?;
+    // A robot leader's waypoint loop runs on this telemetry: in lockstep it is not dropped.
     let telemetry_pub = session
         .declare_publisher(keys.robot(id, RobotChannel::Telemetry))
+        .congestion_control(command_cc)
         .wait()
         .map_err(z)?;
     // Declared last: the sim-server starts stepping once it sees this token, so the subscribers

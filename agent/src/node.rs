@@ -284,6 +284,7 @@ impl Agent {
                 stance: zmp.2,
                 feet_xy_m: est.feet_w.map(|p| [p.x, p.y]),
                 com_xy_m: [est.com.x, est.com.y],
+                yaw_rad: est.rpy.z,
             }
         });
         StepOutput {

@@ -159,6 +159,7 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         stance: [true; 4],
         feet_xy_m: [[0.0; 2]; 4],
         com_xy_m: [0.0; 2],
+        yaw_rad: 0.0,
     }));
     let truth = envelope_variants(&encode(&GroundTruth {
         robot,
@@ -174,6 +175,7 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         sim_time_s: 0.0,
         pos_m: [0.0; 3],
         bottom_z_m: 0.0,
+        clearance_m: 0.0,
         touching_ground: false,
         human: None,
     }));

@@ -9,13 +9,13 @@ use std::path::{Path, PathBuf};
 
 /// Header of `robot-<id>-telemetry.csv`.
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
 /// Header of `payload.csv`.
 pub const PAYLOAD_HEADER: &str =
-    "tick,sim_time_s,x_m,y_m,z_m,bottom_z_m,touching_ground,human_x_m,human_y_m,human_z_m,human_yaw_rad";
+    "tick,sim_time_s,x_m,y_m,z_m,bottom_z_m,clearance_m,touching_ground,human_x_m,human_y_m,human_z_m,human_yaw_rad";
 
 /// An MCAP recording (Foxglove opens it): one JSON channel per robot and message kind, plus the
 /// payload, stamped with simulated time.
@@ -139,7 +139,7 @@ impl Recorder {
             .map(|f| format!("{},{}", f[0], f[1]))
             .collect();
         let row = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.tick,
             t.sim_time_s,
             t.controller,
@@ -156,6 +156,7 @@ impl Recorder {
             s[3],
             t.com_xy_m[0],
             t.com_xy_m[1],
+            t.yaw_rad,
             feet.join(","),
         );
         let f = t.arm_force_world_n;
@@ -241,13 +242,14 @@ impl Recorder {
         let ok = self.payload.as_mut().is_some_and(|f| {
             writeln!(
                 f,
-                "{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
                 p.tick,
                 p.sim_time_s,
                 p.pos_m[0],
                 p.pos_m[1],
                 p.pos_m[2],
                 p.bottom_z_m,
+                p.clearance_m,
                 u8::from(p.touching_ground),
                 opt(h.map(|h| h[0])),
                 opt(h.map(|h| h[1])),

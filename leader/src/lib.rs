@@ -5,7 +5,12 @@
 //!
 //! ## Layout
 //! - [`script`]: the scripted plan as a function of the control tick (pure, deterministic).
+//! - [`follow`]: the closed-loop waypoint steering law on the leader robot's pose.
+//! - [`feedback`]: when each window is computed and from which reported pose, so that the
+//!   closed loop keeps lockstep runs deterministic.
 //! - [`teleop`]: terminal keys → velocity command.
 
+pub mod feedback;
+pub mod follow;
 pub mod script;
 pub mod teleop;

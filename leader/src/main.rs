@@ -3,11 +3,13 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use pacc_deploy::net::ZenohArgs;
 use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
+use pacc_leader::feedback::FeedbackPlan;
 use pacc_leader::script::Script;
 use pacc_leader::teleop::apply_keys;
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::report::Telemetry;
 use pacc_protocol::scenario::{LeaderInput, LeaderKind, Pose2, Scenario};
 use pacc_protocol::{decode, encode, RobotId};
 use std::path::PathBuf;
@@ -40,8 +42,48 @@ struct Cli {
 
 enum Event {
     Clock(Clock),
+    /// The leader robot's reported pose (tick, pose).
+    Pose(u64, Pose2),
     Keys(String),
-    Bad(String),
+    Bad(String, String),
+}
+
+/// What the windows come from.
+enum Plan {
+    /// Segments, or the human's waypoints: a function of the tick.
+    Script(Script),
+    /// A robot leader's waypoints, closed loop on its telemetry.
+    Feedback(FeedbackPlan),
+}
+
+impl Plan {
+    fn new(scenario: &Scenario, start: Pose2) -> Self {
+        let spec = &scenario.leader;
+        if spec.kind == LeaderKind::Robot && !spec.waypoints.is_empty() {
+            Plan::Feedback(FeedbackPlan::new(
+                spec,
+                start,
+                scenario.control_dt_s,
+                scenario.controller.telemetry_every_ticks,
+            ))
+        } else {
+            Plan::Script(Script::new(spec, start, scenario.control_dt_s))
+        }
+    }
+
+    fn windows(&mut self, tick: u64) -> Vec<VelocityWindow> {
+        match self {
+            Plan::Script(s) => s.windows(tick, LOOKAHEAD_TICKS),
+            Plan::Feedback(f) => {
+                let target = f.target();
+                f.advance(tick);
+                if f.target() != target {
+                    tracing::info!(tick, waypoint = ?f.target(), gaps = f.gaps(), "waypoint reached");
+                }
+                f.windows(tick, LOOKAHEAD_TICKS)
+            }
+        }
+    }
 }
 
 fn main() -> Result<()> {
@@ -50,7 +92,7 @@ fn main() -> Result<()> {
     let shutdown = Shutdown::install()?;
     let scenario = Scenario::from_path(&cli.scenario)?;
     let keys = Keys::new(scenario.world_name(cli.world.as_deref())?);
-    let (targets, start) = match scenario.leader.kind {
+    let (targets, start, pose_key) = match scenario.leader.kind {
         LeaderKind::Robot => {
             let ids = scenario.leader_robots();
             let first = *ids.first().context("no leader robot in the scenario")?;
@@ -58,16 +100,17 @@ fn main() -> Result<()> {
                 .robot_spec(first)
                 .map(|r| r.start)
                 .unwrap_or_default();
-            let keys: Vec<String> = ids
+            let cmd_keys: Vec<String> = ids
                 .iter()
                 .map(|id| keys.robot(RobotId(*id), RobotChannel::CmdVel))
                 .collect();
-            (keys, start)
+            let pose_key = keys.robot(RobotId(first), RobotChannel::Telemetry);
+            (cmd_keys, start, Some(pose_key))
         }
-        LeaderKind::Human => (vec![keys.human_cmd_vel()], Pose2::default()),
+        LeaderKind::Human => (vec![keys.human_cmd_vel()], Pose2::default(), None),
     };
     let teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
-    let script = Script::new(&scenario.leader, start, scenario.control_dt_s);
+    let mut plan = Plan::new(&scenario, start);
     let session = cli.zenoh.open()?;
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
 
@@ -78,12 +121,45 @@ fn main() -> Result<()> {
         .callback(move |sample| {
             let ev = match decode::<Clock>(&sample.payload().to_bytes()) {
                 Ok(c) => Event::Clock(c),
-                Err(e) => Event::Bad(e.to_string()),
+                Err(e) => Event::Bad(sample.key_expr().to_string(), e.to_string()),
             };
             let _ = txc.send(ev);
         })
         .wait()
         .map_err(z)?;
+    // The operator watches the leader robot: its agent's reported pose closes the waypoint loop.
+    let _pose = match (&plan, &pose_key) {
+        (Plan::Feedback(_), Some(key)) => {
+            let txp = tx.clone();
+            Some(
+                session
+                    .declare_subscriber(key)
+                    .callback(move |sample| {
+                        let key = sample.key_expr().to_string();
+                        let ev = match decode::<Telemetry>(&sample.payload().to_bytes()) {
+                            Ok(t)
+                                if t.com_xy_m.iter().chain([&t.yaw_rad]).all(|v| v.is_finite()) =>
+                            {
+                                Event::Pose(
+                                    t.tick,
+                                    Pose2 {
+                                        x_m: t.com_xy_m[0],
+                                        y_m: t.com_xy_m[1],
+                                        yaw_rad: t.yaw_rad,
+                                    },
+                                )
+                            }
+                            Ok(_) => Event::Bad(key, "non-finite pose".into()),
+                            Err(e) => Event::Bad(key, e.to_string()),
+                        };
+                        let _ = txp.send(ev);
+                    })
+                    .wait()
+                    .map_err(z)?,
+            )
+        }
+        _ => None,
+    };
     if teleop {
         let txk = tx.clone();
         std::thread::spawn(move || {
@@ -151,6 +227,7 @@ fn main() -> Result<()> {
                 {
                     if c.tick != tick {
                         tracing::info!(from = tick, to = c.tick, "new episode: clock restarted");
+                        plan = Plan::new(&scenario, start);
                     }
                     tick = c.tick;
                 }
@@ -159,7 +236,12 @@ fn main() -> Result<()> {
                     teleop_cmd = apply_keys(teleop_cmd, &k);
                     tracing::info!(cmd = ?teleop_cmd, "teleop");
                 }
-                Event::Bad(why) => bad.record(&keys.clock(), &why),
+                Event::Pose(t, pose) => {
+                    if let Plan::Feedback(f) = &mut plan {
+                        f.on_pose(t, pose);
+                    }
+                }
+                Event::Bad(key, why) => bad.record(&key, &why),
             }
         }
         if finished {
@@ -174,7 +256,7 @@ fn main() -> Result<()> {
                 yaw_rate_rad_s: teleop_cmd[2],
             }]
         } else {
-            script.windows(tick, LOOKAHEAD_TICKS)
+            plan.windows(tick)
         };
         for w in windows {
             let bytes = encode(&w);
@@ -184,7 +266,16 @@ fn main() -> Result<()> {
             }
         }
     }
-    tracing::info!(published, bad = bad.count(), "leader stopping");
+    let gaps = match &plan {
+        Plan::Feedback(f) => f.gaps(),
+        Plan::Script(_) => 0,
+    };
+    tracing::info!(
+        published,
+        bad = bad.count(),
+        feedback_gaps = gaps,
+        "leader stopping"
+    );
     let _ = session.close().wait();
     Ok(())
 }

@@ -1,8 +1,9 @@
 //! The leader's scripted plan: piecewise-constant velocity over control ticks.
 //!
 //! Segments play in order from `start_delay_s`; waypoints become, open loop, a turn in place
-//! towards each point followed by a straight walk to it (the leader has no feedback of the
-//! robot's pose here). After the plan ends the command is zero.
+//! towards each point followed by a straight walk to it (used for the simulated human, whose
+//! motion is exact; a robot leader follows waypoints closed loop, [`crate::feedback`]). After the
+//! plan ends the command is zero.
 
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::scenario::{LeaderSpec, Pose2, VelocitySegment};

@@ -5,7 +5,7 @@
 //! | `pacc/<world>/robot/<id>/sensors` | sim → agent `id` | [`SimToAgent`](crate::messages::sim_to_agent::SimToAgent) |
 //! | `pacc/<world>/robot/<id>/command` | agent `id` → sim | [`JointCommand`](crate::messages::agent_to_sim::JointCommand) |
 //! | `pacc/<world>/robot/<id>/cmd_vel` | leader → agent `id` | [`VelocityWindow`](crate::messages::leader::VelocityWindow) |
-//! | `pacc/<world>/robot/<id>/telemetry` | agent `id` → recorder | [`Telemetry`](crate::messages::report::Telemetry) |
+//! | `pacc/<world>/robot/<id>/telemetry` | agent `id` → recorder; the leader robot's → leader (waypoint loop) | [`Telemetry`](crate::messages::report::Telemetry) |
 //! | `pacc/<world>/robot/<id>/report` | agent `id` → recorder | [`AgentReport`](crate::messages::report::AgentReport) |
 //! | `pacc/<world>/human/cmd_vel` | leader → sim | [`VelocityWindow`](crate::messages::leader::VelocityWindow) |
 //! | `pacc/<world>/clock` | sim → leader, recorder | [`Clock`](crate::messages::clock::Clock) |

@@ -246,12 +246,17 @@ pub struct LeaderSpec {
     pub input: LeaderInput,
     /// Velocity segments, played in order from t = 0 (zero velocity after the last).
     pub segments: Vec<VelocitySegment>,
-    /// Waypoints (instead of segments), reached open loop at `waypoint_speed_m_s`.
+    /// Waypoints (instead of segments). A robot leader follows them closed loop on its own
+    /// agent's telemetry (pose), the simulated human open loop (its motion is exact).
     pub waypoints: Vec<Waypoint>,
     /// Walking speed towards waypoints.
     pub waypoint_speed_m_s: f64,
-    /// Turning rate towards waypoints.
+    /// Turning rate towards waypoints (the largest commanded).
     pub waypoint_yaw_rate_rad_s: f64,
+    /// A waypoint counts as reached within this distance (or once passed along its leg).
+    pub waypoint_tolerance_m: f64,
+    /// Closed loop: the robot steers to the point this far ahead along the current leg.
+    pub waypoint_lookahead_m: f64,
     /// Start of the script (time to settle first).
     pub start_delay_s: f64,
 }
@@ -266,6 +271,8 @@ impl Default for LeaderSpec {
             waypoints: Vec::new(),
             waypoint_speed_m_s: 0.2,
             waypoint_yaw_rate_rad_s: 0.3,
+            waypoint_tolerance_m: 0.2,
+            waypoint_lookahead_m: 1.0,
             start_delay_s: 0.0,
         }
     }
@@ -627,6 +634,14 @@ impl Scenario {
         positive(
             "leader.waypoint_yaw_rate_rad_s",
             self.leader.waypoint_yaw_rate_rad_s,
+        )?;
+        positive(
+            "leader.waypoint_tolerance_m",
+            self.leader.waypoint_tolerance_m,
+        )?;
+        positive(
+            "leader.waypoint_lookahead_m",
+            self.leader.waypoint_lookahead_m,
         )?;
         if !(self.leader.start_delay_s.is_finite() && self.leader.start_delay_s >= 0.0) {
             return Err(invalid(

@@ -131,6 +131,7 @@ fn telemetry() -> Telemetry {
         stance: [true, false, true, true],
         feet_xy_m: [[0.7, 0.13], [0.72, -0.13], [0.2, 0.13], [0.21, -0.14]],
         com_xy_m: [0.45, 0.0],
+        yaw_rad: 0.1,
     }
 }
 
@@ -203,6 +204,7 @@ fn sim_report() -> SimReport {
         payload: Some(PayloadStats {
             kind: "rigid_bar".into(),
             min_height_m: 0.21,
+            min_clearance_m: 0.2,
             touched_ground: false,
             touching_ticks: 0,
         }),
@@ -225,6 +227,7 @@ fn payload_truth() -> PayloadTruth {
         sim_time_s: 8.4,
         pos_m: [1.0, -0.2, 0.21],
         bottom_z_m: 0.19,
+        clearance_m: 0.18,
         touching_ground: false,
         human: Some([2.0, 0.0, 0.3, 0.1]),
     }

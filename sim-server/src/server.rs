@@ -230,6 +230,7 @@ pub fn run(
                 _ => "rope".into(),
             },
             min_height_m: f64::INFINITY,
+            min_clearance_m: f64::INFINITY,
             touched_ground: false,
             touching_ticks: 0,
         }),
@@ -575,6 +576,7 @@ pub fn run(
             if let Some(ps) = world.payload_state() {
                 if let Some(st) = payload_stats.as_mut() {
                     st.min_height_m = st.min_height_m.min(ps.bottom_z_m);
+                    st.min_clearance_m = st.min_clearance_m.min(ps.clearance_m);
                     if ps.touching_ground {
                         st.touched_ground = true;
                         st.touching_ticks += 1;
@@ -586,6 +588,7 @@ pub fn run(
                         sim_time_s: world.time_s(),
                         pos_m: ps.pos_m,
                         bottom_z_m: ps.bottom_z_m,
+                        clearance_m: ps.clearance_m,
                         touching_ground: ps.touching_ground,
                         human: world.human_pose(),
                     };

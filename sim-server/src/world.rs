@@ -397,6 +397,9 @@ pub struct PayloadState {
     pub pos_m: [f64; 3],
     /// Lowest point of the payload geometry (approximate: its bounding sphere's bottom).
     pub bottom_z_m: f64,
+    /// Height of the payload's lowest point above the terrain beneath it (the floor, a pallet
+    /// or a rock): its clearance.
+    pub clearance_m: f64,
     /// Whether the payload touches the ground or the terrain.
     pub touching_ground: bool,
 }
@@ -450,11 +453,74 @@ impl World {
             .iter()
             .map(|g| self.geom_bottom_z(*g))
             .fold(f64::INFINITY, f64::min);
+        let clearance = p
+            .geoms
+            .iter()
+            .map(|g| self.geom_clearance(*g))
+            .fold(f64::INFINITY, f64::min);
         Some(PayloadState {
             pos_m: pos,
             bottom_z_m: bottom,
+            clearance_m: clearance,
             touching_ground: touching,
         })
+    }
+
+    /// Adds `dv` (world frame) to the payload's linear velocity: a push, to ring the payload's
+    /// pendulum mode down in tests (nothing in a run calls it).
+    pub fn push_payload(&mut self, dv: [f64; 3]) {
+        let Some(p) = &self.payload else { return };
+        let adr = self.data.model().body_dofadr()[p.body];
+        if adr < 0 {
+            return;
+        }
+        let qvel = self.data.qvel_mut();
+        for (k, v) in dv.iter().enumerate() {
+            qvel[adr as usize + k] += v;
+        }
+    }
+
+    /// Height of the terrain at (x, y): the highest top of a terrain box whose bounding
+    /// footprint (axis-aligned, so a little generous for yawed rocks) holds the point; 0 on the
+    /// floor plane.
+    fn terrain_height(&self, x: f64, y: f64) -> f64 {
+        let m = self.data.model();
+        let mut h: f64 = 0.0;
+        for &g in &self.floor_geoms {
+            if m.geom_type()[g] != MjtGeomBase::mjGEOM_BOX {
+                continue;
+            }
+            let gp = self.data.geom_xpos()[g];
+            let gm = self.data.geom_xmat()[g];
+            let size = m.geom_size()[g];
+            let half = |row: usize| {
+                (0..3)
+                    .map(|i| (gm[3 * row + i] * size[i]).abs())
+                    .sum::<f64>()
+            };
+            if (x - gp[0]).abs() <= half(0) && (y - gp[1]).abs() <= half(1) {
+                h = h.max(gp[2] + half(2));
+            }
+        }
+        h
+    }
+
+    /// Clearance of geom `g` above the terrain: a capsule sampled along its axis (a bar spans
+    /// a step), any other geom at its centre.
+    fn geom_clearance(&self, g: usize) -> f64 {
+        let gp = self.data.geom_xpos()[g];
+        let gm = self.data.geom_xmat()[g];
+        let size = self.data.model().geom_size()[g];
+        match self.data.model().geom_type()[g] {
+            MjtGeomBase::mjGEOM_CAPSULE => (0..=10)
+                .map(|i| {
+                    let s = size[1] * (i as f64 / 5.0 - 1.0);
+                    let p = [0, 1, 2].map(|k| gp[k] + s * gm[3 * k + 2]);
+                    p[2] - size[0] - self.terrain_height(p[0], p[1])
+                })
+                .fold(f64::INFINITY, f64::min),
+            _ => self.geom_bottom_z(g) - self.terrain_height(gp[0], gp[1]),
+        }
     }
 
     /// Lowest point of geom `g`: a capsule's lower end minus its radius; a box's lowest corner.

@@ -108,3 +108,47 @@ fn three_ropes_hold_the_payload_clear_of_the_ground() {
     assert!(!p.touching_ground && p.bottom_z_m > 0.02, "{p:?}");
     assert_eq!(w.hook_forces().len(), 0, "ropes are tendons, not hooks");
 }
+
+/// The paper's pendulum check, on the physics alone: both robots stand (joint PD, no walking
+/// controller), the bar gets a 0.2 m/s push along the carrying axis, and its free longitudinal
+/// oscillation is timed from the zero crossings of Σ hook fx. Prints the period beside
+/// 2π√(DE/g) = 1.056 s (third link as a free pendulum) and asserts only that it rings at all
+/// (a measurement: the comparison is reported in RESULTS.md).
+#[test]
+fn rigid_bar_free_oscillation_period() {
+    let s = pair("kind = \"rigid_bar\"\nmass_kg = 7.0");
+    let mut w = World::new(&s).unwrap();
+    stand_for(&mut w, &s, 1.0);
+    w.push_payload([0.2, 0.0, 0.0]);
+    let mut xs = Vec::new();
+    let ticks = (6.0 / s.control_dt_s) as u64;
+    let home = s.robot.home_q_rad;
+    for tick in 0..ticks {
+        for i in 0..s.robots.len() {
+            let f = w.sensor_frame(i, tick);
+            let tau: Vec<f64> = (0..12)
+                .map(|j| {
+                    150.0 * (home[j % 3] - f.leg_q_rad[j]) - 4.0 * f.leg_dq_rad_s[j]
+                        + if j % 3 == 2 { 12.0 } else { 0.0 }
+                })
+                .collect();
+            w.set_torques(i, &tau);
+        }
+        w.step_tick();
+        let fx: f64 = w.hook_forces().iter().map(|(_, f)| f[0]).sum();
+        xs.push((tick as f64 * s.control_dt_s, fx));
+    }
+    let mean = xs.iter().map(|x| x.1).sum::<f64>() / xs.len() as f64;
+    let ups: Vec<f64> = xs
+        .windows(2)
+        .filter(|p| p[0].1 < mean && p[1].1 >= mean)
+        .map(|p| p[1].0)
+        .collect();
+    assert!(ups.len() >= 4, "no oscillation: {} up-crossings", ups.len());
+    let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
+    let amp = xs.iter().map(|x| (x.1 - mean).abs()).fold(0.0, f64::max);
+    println!(
+        "free longitudinal period {period:.3} s over {} cycles (peak {amp:.1} N); 2π√(DE/g) = 1.056 s",
+        ups.len() - 1
+    );
+}

@@ -1,5 +1,6 @@
-//! Recording-only traffic: agent telemetry and reports, sim ground truth and the sim's report.
-//! No controller subscribes to any of these.
+//! Recording traffic: agent telemetry and reports, sim ground truth and the sim's report.
+//! No agent subscribes to any of these; the leader reads the leader robot's own telemetry (its
+//! pose) to follow waypoints closed loop, as an operator watching that robot would.
 
 use crate::ids::RobotId;
 use crate::scenario::{Role, StepMode};
@@ -42,6 +43,8 @@ pub struct Telemetry {
     pub feet_xy_m: [[f64; 2]; 4],
     /// CoM (x, y) in the world.
     pub com_xy_m: [f64; 2],
+    /// Estimated heading (trunk yaw) in the world.
+    pub yaw_rad: f64,
 }
 
 /// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.
@@ -103,6 +106,8 @@ pub struct PayloadTruth {
     pub pos_m: [f64; 3],
     /// Lowest point of the payload.
     pub bottom_z_m: f64,
+    /// Smallest height of the payload above the terrain beneath it (floor, pallet or rock).
+    pub clearance_m: f64,
     /// Whether it touches the ground or the terrain.
     pub touching_ground: bool,
     /// The human's hand (x, y, z, heading), when a human leads.
@@ -114,8 +119,11 @@ pub struct PayloadTruth {
 pub struct PayloadStats {
     /// "rigid_bar" or "rope".
     pub kind: String,
-    /// Lowest point of the payload over the run.
+    /// Lowest point of the payload over the run (world z).
     pub min_height_m: f64,
+    /// Smallest height of the payload above the terrain beneath it over the run (on the
+    /// circuit, a pallet under the payload counts as the ground).
+    pub min_clearance_m: f64,
     /// Whether it ever touched the ground or the terrain.
     pub touched_ground: bool,
     /// Ticks it spent touching.
