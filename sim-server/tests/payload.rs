@@ -111,11 +111,12 @@ fn three_ropes_hold_the_payload_clear_of_the_ground() {
 
 /// The paper's pendulum check, on the physics alone: both robots stand (joint PD, no walking
 /// controller), the bar gets a 0.2 m/s push along the carrying axis, and its free longitudinal
-/// oscillation is timed from the zero crossings of Σ hook fx. Prints the period beside
-/// 2π√(DE/g) = 1.056 s (third link as a free pendulum) and asserts only that it rings at all
-/// (a measurement: the comparison is reported in RESULTS.md).
+/// oscillation is timed from the up-crossings of Σ hook fx. Each third link DE then swings as a
+/// pendulum carrying half the bar, stiffened by joint 3's spring k₃ (Table II):
+/// ω² = g/DE + k₃/(m/2 · DE²), T ≈ 0.93 s, which the simulated arm must match within 5 %.
+/// (The paper's 2π√(DE/g) = 1.056 s leaves the spring out; RESULTS.md compares the two.)
 #[test]
-fn rigid_bar_free_oscillation_period() {
+fn rigid_bar_free_oscillation_is_the_sprung_pendulum_of_the_third_link() {
     let s = pair("kind = \"rigid_bar\"\nmass_kg = 7.0");
     let mut w = World::new(&s).unwrap();
     stand_for(&mut w, &s, 1.0);
@@ -146,9 +147,18 @@ fn rigid_bar_free_oscillation_period() {
         .collect();
     assert!(ups.len() >= 4, "no oscillation: {} up-crossings", ups.len());
     let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
-    let amp = xs.iter().map(|x| (x.1 - mean).abs()).fold(0.0, f64::max);
+    let de = s.arm.segment_m[3];
+    let k3 = s.arm.stiffness_nm_per_rad[2];
+    let m_half = 3.5;
+    let omega = (9.81 / de + k3 / (m_half * de * de)).sqrt();
+    let predicted = std::f64::consts::TAU / omega;
     println!(
-        "free longitudinal period {period:.3} s over {} cycles (peak {amp:.1} N); 2π√(DE/g) = 1.056 s",
-        ups.len() - 1
+        "free longitudinal period {period:.3} s over {} cycles; sprung pendulum {predicted:.3} s; 2π√(DE/g) = {:.3} s",
+        ups.len() - 1,
+        std::f64::consts::TAU * (de / 9.81).sqrt()
+    );
+    assert!(
+        (period / predicted - 1.0).abs() < 0.05,
+        "period {period:.3} s vs the sprung pendulum's {predicted:.3} s"
     );
 }

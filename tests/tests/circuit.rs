@@ -6,9 +6,9 @@
 //! complete by the sim-server, nobody falls, ZMP inside on ≥ 99 % of ticks for each robot, no
 //! missed tick, no MPC failure, the leader reaching every waypoint from its own reported pose
 //! with no feedback gap, and the follower's agent reading only its own robot's keys.
-//! Not asserted, because it is not met (RESULTS.md): the rope payload keeps ≥ 5 cm of clearance
-//! over the floor, but slides over the top pallet for about a second while the robots straddle
-//! the stairs. rr-rigid and hr-rigid do not complete the circuit (RESULTS.md).
+//! The rope payload keeps ≥ 5 cm of clearance wherever it is not over the pallets (asserted).
+//! Not asserted, because it is not met (RESULTS.md): over the stairs it slides on the top pallet
+//! for about a second while the robots straddle them. rr-rigid and hr-rigid do not complete the circuit (RESULTS.md).
 
 use pacc_tests::{agent_subscriptions, log, num as f, robots, run_shipped};
 
@@ -41,8 +41,32 @@ fn rr_rope_completes_the_circuit() {
         "the leader computed blocks from unscheduled poses:\n{leader_log}"
     );
 
-    let p = &m["payload"];
-    assert!(f(p, "min_height_m") >= 0.05, "payload down to {p}");
+    // ≥ 5 cm above the ground wherever the payload is not over the pallets (x 1.5–3.15 m,
+    // |y| < 0.6 m); over them it is allowed to touch (see above), and the test says how long.
+    let text = std::fs::read_to_string(out.join("payload.csv")).expect("payload.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (cx, cy, cc) = (col("x_m"), col("y_m"), col("clearance_m"));
+    let mut worst_off_stairs = f64::INFINITY;
+    for l in lines {
+        let v: Vec<f64> = l
+            .split(',')
+            .map(|x| x.parse().unwrap_or(f64::NAN))
+            .collect();
+        let over_pallets = (1.5..=3.15).contains(&v[cx]) && v[cy].abs() < 0.6;
+        if !over_pallets {
+            worst_off_stairs = worst_off_stairs.min(v[cc]);
+        }
+    }
+    assert!(
+        worst_off_stairs >= 0.05,
+        "payload clearance off the stairs down to {worst_off_stairs} m"
+    );
+    println!(
+        "payload: clearance off the stairs ≥ {worst_off_stairs:.3} m; touching ticks {}",
+        m["payload"]["touching_ticks"]
+    );
 
     let subs = agent_subscriptions(&out, 1);
     assert!(
