@@ -6,21 +6,26 @@
 use pacc_protocol::scenario::Scenario;
 use pacc_sim::world::World;
 
-fn stand_for(world: &mut World, scenario: &Scenario, seconds: f64) {
+/// One control tick of every robot holding its home pose on a joint PD.
+fn hold_stand(world: &mut World, scenario: &Scenario, tick: u64) {
     let home = scenario.robot.home_q_rad;
+    for i in 0..scenario.robots.len() {
+        let f = world.sensor_frame(i, tick);
+        let tau: Vec<f64> = (0..12)
+            .map(|j| {
+                150.0 * (home[j % 3] - f.leg_q_rad[j]) - 4.0 * f.leg_dq_rad_s[j]
+                    + if j % 3 == 2 { 12.0 } else { 0.0 }
+            })
+            .collect();
+        world.set_torques(i, &tau);
+    }
+    world.step_tick();
+}
+
+fn stand_for(world: &mut World, scenario: &Scenario, seconds: f64) {
     let ticks = (seconds / scenario.control_dt_s) as u64;
     for tick in 0..ticks {
-        for i in 0..scenario.robots.len() {
-            let f = world.sensor_frame(i, tick);
-            let tau: Vec<f64> = (0..12)
-                .map(|j| {
-                    150.0 * (home[j % 3] - f.leg_q_rad[j]) - 4.0 * f.leg_dq_rad_s[j]
-                        + if j % 3 == 2 { 12.0 } else { 0.0 }
-                })
-                .collect();
-            world.set_torques(i, &tau);
-        }
-        world.step_tick();
+        hold_stand(world, scenario, tick);
     }
 }
 
@@ -123,19 +128,8 @@ fn rigid_bar_free_oscillation_is_the_sprung_pendulum_of_the_third_link() {
     w.push_payload([0.2, 0.0, 0.0]);
     let mut xs = Vec::new();
     let ticks = (6.0 / s.control_dt_s) as u64;
-    let home = s.robot.home_q_rad;
     for tick in 0..ticks {
-        for i in 0..s.robots.len() {
-            let f = w.sensor_frame(i, tick);
-            let tau: Vec<f64> = (0..12)
-                .map(|j| {
-                    150.0 * (home[j % 3] - f.leg_q_rad[j]) - 4.0 * f.leg_dq_rad_s[j]
-                        + if j % 3 == 2 { 12.0 } else { 0.0 }
-                })
-                .collect();
-            w.set_torques(i, &tau);
-        }
-        w.step_tick();
+        hold_stand(&mut w, &s, tick);
         let fx: f64 = w.hook_forces().iter().map(|(_, f)| f[0]).sum();
         xs.push((tick as f64 * s.control_dt_s, fx));
     }
