@@ -254,6 +254,24 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
         "agent 1's report on {r1_report} did not reach the recorder: {seen:?}"
     );
 
+    // 1c. agent 1's telemetry reaches the leader, which follows waypoints on the leader
+    //      robot's reported pose.
+    let leader = client("leader");
+    let r1_telemetry = keys.robot(r1, RobotChannel::Telemetry);
+    let (_poses, poses) = subscribe(&leader, &r1_telemetry);
+    let mut seen = Vec::new();
+    assert!(
+        put_until_seen(
+            &agent1,
+            Via::Publisher,
+            &r1_telemetry,
+            "pose-1",
+            &poses,
+            &mut seen
+        ),
+        "agent 1's telemetry on {r1_telemetry} did not reach the leader: {seen:?}"
+    );
+
     // 2. agent 2 -> robot 1's command: dropped; agent 2 -> robot 2's command: delivered.
     let r2_cmd = keys.robot(r2, RobotChannel::Command);
     let seen = denied_then_marker(&agent2, (&r1_cmd, "forged-by-agent-2"), &r2_cmd, &commands);
@@ -329,7 +347,7 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
         "agent 2's forged token alive/agent/3 was seen: {tokens:?}"
     );
 
-    for s in [agent2, agent1, recorder, sim] {
+    for s in [agent2, agent1, leader, recorder, sim] {
         let _ = s.close().wait();
     }
 }
