@@ -595,13 +595,14 @@ pub fn run(
                     let _ = payload_pub.put(encode(&pt)).wait();
                 }
             }
+            let mut leader_pos = None;
             for (i, s) in slots.iter_mut().enumerate() {
                 let pose = world.base_pose(i);
                 s.stats.observe(&pose);
                 if scenario.leader_robot() == Some(s.id.0)
                     || (i == 0 && scenario.leader_robot().is_none())
                 {
-                    circuit.observe(pose.pos_m);
+                    leader_pos = Some(pose.pos_m);
                 }
                 if ticks.is_multiple_of(GROUND_TRUTH_EVERY_TICKS) {
                     let gt = GroundTruth {
@@ -617,6 +618,9 @@ pub fn run(
                     };
                     let _ = truth_pubs[i].put(encode(&gt)).wait();
                 }
+            }
+            if let Some(p) = leader_pos {
+                circuit.observe(p, slots.iter().any(|s| s.stats.fell()));
             }
         }
     }

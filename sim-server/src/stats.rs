@@ -19,12 +19,14 @@ pub fn rpy(quat_wxyz: [f64; 4]) -> [f64; 3] {
 }
 
 /// Progress of the leader along the paper's two-stage circuit: past the stairs on lane A
-/// (x beyond the last pallet), then back along lane B past the rock field's start.
+/// (x beyond the last pallet), then back along lane B past the rock field's start, with no
+/// robot fallen on the way (a leader dragging itself round on its side does not count).
 #[derive(Debug, Clone)]
 pub struct CircuitProgress {
     active: bool,
     stairs_done: bool,
     done: bool,
+    spoiled: bool,
 }
 
 impl CircuitProgress {
@@ -34,16 +36,21 @@ impl CircuitProgress {
             active: matches!(terrain, pacc_protocol::scenario::Terrain::Circuit),
             stairs_done: false,
             done: false,
+            spoiled: false,
         }
     }
 
-    /// Adds one position of the leader (robot or human's side: the first robot when a human leads).
-    pub fn observe(&mut self, p: [f64; 3]) {
+    /// Adds one position of the leader (robot or human's side: the first robot when a human
+    /// leads); `anyone_fell`: whether any robot has fallen so far.
+    pub fn observe(&mut self, p: [f64; 3], anyone_fell: bool) {
         use crate::mjcf::{
             CIRCUIT_LANE_B_Y_M, CIRCUIT_ROCKS_X_M, CIRCUIT_STAIRS_X_M, PALLET_DEPTH_M,
         };
-        if !self.active {
+        if !self.active || self.done {
             return;
+        }
+        if anyone_fell {
+            self.spoiled = true;
         }
         if !self.stairs_done
             && p[0] > CIRCUIT_STAIRS_X_M + 3.0 * PALLET_DEPTH_M + 0.4
@@ -61,7 +68,7 @@ impl CircuitProgress {
 
     /// None off the circuit; else whether the circuit was completed.
     pub fn completed(&self) -> Option<bool> {
-        self.active.then_some(self.done)
+        self.active.then_some(self.done && !self.spoiled)
     }
 }
 
@@ -144,6 +151,11 @@ impl StatsAccumulator {
         }
     }
 
+    /// Whether the robot has fallen so far.
+    pub fn fell(&self) -> bool {
+        self.fell
+    }
+
     /// The statistics so far.
     pub fn finish(&self, final_qpos: Vec<f64>) -> RobotStats {
         let (p0, yaw0) = self.start.unwrap_or(([0.0; 3], 0.0));
@@ -192,6 +204,38 @@ pub fn percentile(xs: &[f64], q: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The leader's route: along lane A past the stairs, round, back along lane B past the rocks.
+    fn route() -> Vec<[f64; 3]> {
+        let mut r: Vec<[f64; 3]> = (0..60).map(|i| [i as f64 * 0.1, 0.0, 0.35]).collect();
+        r.extend((0..60).map(|i| [5.9 - i as f64 * 0.1, -2.0, 0.35]));
+        r
+    }
+
+    #[test]
+    fn the_circuit_counts_only_when_walked_round_with_no_fall() {
+        let walk = |fall_at: Option<usize>| {
+            let mut c = CircuitProgress::new(&pacc_protocol::scenario::Terrain::Circuit);
+            for (i, p) in route().into_iter().enumerate() {
+                c.observe(p, fall_at.is_some_and(|f| i >= f));
+            }
+            c.completed()
+        };
+        assert_eq!(walk(None), Some(true));
+        assert_eq!(walk(Some(30)), Some(false), "a fall on the way spoils it");
+        assert_eq!(
+            walk(Some(119)),
+            Some(true),
+            "a fall after the finish does not"
+        );
+        let mut half = CircuitProgress::new(&pacc_protocol::scenario::Terrain::Circuit);
+        for p in route().into_iter().take(70) {
+            half.observe(p, false);
+        }
+        assert_eq!(half.completed(), Some(false));
+        let flat = CircuitProgress::new(&pacc_protocol::scenario::Terrain::Flat);
+        assert_eq!(flat.completed(), None);
+    }
 
     fn pose(x: f64, y: f64, z: f64, yaw: f64) -> BasePose {
         BasePose {
