@@ -482,8 +482,8 @@ impl World {
 
     /// Height of the terrain at (x, y): the highest top of a terrain box whose bounding
     /// footprint (axis-aligned, so a little generous for yawed rocks) holds the point; 0 on the
-    /// floor plane.
-    fn terrain_height(&self, x: f64, y: f64) -> f64 {
+    /// floor plane. What the payload's clearance is measured from.
+    pub fn terrain_height(&self, x: f64, y: f64) -> f64 {
         let m = self.data.model();
         let mut h: f64 = 0.0;
         for &g in &self.floor_geoms {

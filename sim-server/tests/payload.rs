@@ -63,6 +63,8 @@ fn rope_payload_hangs_clear_of_the_ground() {
     stand_for(&mut w, &s, 2.0);
     let p = w.payload_state().unwrap();
     assert!(!p.touching_ground && p.bottom_z_m > 0.05, "{p:?}");
+    // On flat ground the clearance is the height of the lowest point.
+    assert!((p.clearance_m - p.bottom_z_m).abs() < 1e-9, "{p:?}");
 }
 
 /// Leader at the origin (arm back), followers at (x, ±y) (arms front).
@@ -155,4 +157,27 @@ fn rigid_bar_free_oscillation_is_the_sprung_pendulum_of_the_third_link() {
         (period / predicted - 1.0).abs() < 0.05,
         "period {period:.3} s vs the sprung pendulum's {predicted:.3} s"
     );
+}
+
+/// The terrain height the payload clearance is measured from: the pallet stairs' 16 / 29 / 16 cm
+/// tops over their 55 cm depths, the floor elsewhere.
+#[test]
+fn terrain_height_follows_the_pallet_stairs() {
+    let s = Scenario::from_toml(
+        "name = \"t\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\n[terrain]\nkind = \"stairs\"\nstart_x_m = 1.0\n",
+    )
+    .unwrap();
+    let w = World::new(&s).unwrap();
+    for (x, want) in [
+        (0.9, 0.0),
+        (1.2, 0.16),
+        (1.8, 0.29),
+        (2.4, 0.16),
+        (2.7, 0.0),
+    ] {
+        let h = w.terrain_height(x, 0.0);
+        assert!((h - want).abs() < 1e-9, "x = {x}: {h} m, want {want} m");
+    }
+    // Beside the pallets (1.2 m wide) it is the floor.
+    assert_eq!(w.terrain_height(1.8, 0.7), 0.0);
 }
