@@ -42,5 +42,7 @@ pub mod recovery;
 pub mod stand;
 pub mod swing;
 pub mod terrain;
+#[cfg(test)]
+mod test_support;
 
 pub use node::Agent;

@@ -194,36 +194,13 @@ pub fn stood_up(frame: &SensorFrame, home: &[f64; 3]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu};
+    use crate::test_support::upright_frame as frame;
 
     fn scenario(kind: &str) -> Scenario {
         Scenario::from_toml(&format!(
             "name = \"r\"\nduration_s = 10.0\n[[robots]]\nid = 0\nrole = \"leader\"\n[controller]\nkind = \"{kind}\"\n"
         ))
         .unwrap()
-    }
-
-    fn frame(t: f64, q: [f64; 3]) -> SensorFrame {
-        SensorFrame {
-            robot: RobotId(0),
-            tick: (t / 0.002).round() as u64,
-            sim_time_s: t,
-            leg_q_rad: std::array::from_fn(|i| q[i % 3]),
-            leg_dq_rad_s: [0.0; 12],
-            arm_q_rad: [0.0; 3],
-            arm_dq_rad_s: [0.0; 3],
-            imu: Imu {
-                quat_wxyz: [1.0, 0.0, 0.0, 0.0],
-                gyro_rad_s: [0.0; 3],
-                accel_m_s2: [0.0, 0.0, 9.81],
-            },
-            foot_contact: [true; 4],
-            foot_force_n: [60.0; 4],
-            ground_truth: GroundTruthBase {
-                pos_m: [0.0, 0.0, 0.337],
-                lin_vel_m_s: [0.0; 3],
-            },
-        }
     }
 
     #[test]

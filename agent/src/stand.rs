@@ -63,30 +63,10 @@ impl StandController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu};
-    use pacc_protocol::RobotId;
+    use crate::test_support::upright_frame;
 
     fn frame_at_home(r: &RobotDescription) -> SensorFrame {
-        SensorFrame {
-            robot: RobotId(0),
-            tick: 0,
-            sim_time_s: 0.0,
-            leg_q_rad: std::array::from_fn(|i| r.home_q_rad[i % 3]),
-            leg_dq_rad_s: [0.0; 12],
-            arm_q_rad: [0.0; 3],
-            arm_dq_rad_s: [0.0; 3],
-            imu: Imu {
-                quat_wxyz: [1.0, 0.0, 0.0, 0.0],
-                gyro_rad_s: [0.0; 3],
-                accel_m_s2: [0.0, 0.0, 9.81],
-            },
-            foot_contact: [true; 4],
-            foot_force_n: [60.0; 4],
-            ground_truth: GroundTruthBase {
-                pos_m: [0.0, 0.0, 0.337],
-                lin_vel_m_s: [0.0; 3],
-            },
-        }
+        upright_frame(0.0, r.home_q_rad)
     }
 
     #[test]

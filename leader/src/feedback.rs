@@ -78,7 +78,7 @@ impl FeedbackPlan {
             let k = self.next_block;
             let cmd = if k < self.first_walking_block {
                 [0.0; 3]
-            } else if k * self.block < self.block {
+            } else if k == 0 {
                 self.follower.command(self.start)
             } else {
                 let want = self.input_tick(k);

@@ -109,7 +109,7 @@ impl WaypointFollower {
 }
 
 /// `a` wrapped to (−π, π].
-fn wrap(a: f64) -> f64 {
+pub(crate) fn wrap(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     let w = (a + PI).rem_euclid(TAU) - PI;
     if w <= -PI {

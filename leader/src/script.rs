@@ -96,8 +96,7 @@ fn waypoint_segments(spec: &LeaderSpec, start: Pose2) -> Vec<VelocitySegment> {
             continue;
         }
         let heading = dy.atan2(dx);
-        let turn = (heading - yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
+        let turn = crate::follow::wrap(heading - yaw);
         if turn.abs() > 1e-6 {
             out.push(VelocitySegment {
                 duration_s: turn.abs() / spec.waypoint_yaw_rate_rad_s,

@@ -491,15 +491,10 @@ impl World {
                 continue;
             }
             let gp = self.data.geom_xpos()[g];
-            let gm = self.data.geom_xmat()[g];
-            let size = m.geom_size()[g];
-            let half = |row: usize| {
-                (0..3)
-                    .map(|i| (gm[3 * row + i] * size[i]).abs())
-                    .sum::<f64>()
-            };
-            if (x - gp[0]).abs() <= half(0) && (y - gp[1]).abs() <= half(1) {
-                h = h.max(gp[2] + half(2));
+            if (x - gp[0]).abs() <= self.box_half_extent(g, 0)
+                && (y - gp[1]).abs() <= self.box_half_extent(g, 1)
+            {
+                h = h.max(gp[2] + self.box_half_extent(g, 2));
             }
         }
         h
@@ -530,11 +525,15 @@ impl World {
         let size = self.data.model().geom_size()[g];
         match self.data.model().geom_type()[g] {
             MjtGeomBase::mjGEOM_CAPSULE => gp[2] - (gm[8] * size[1]).abs() - size[0],
-            _ => {
-                let half = (0..3).map(|i| (gm[6 + i] * size[i]).abs()).sum::<f64>();
-                gp[2] - half
-            }
+            _ => gp[2] - self.box_half_extent(g, 2),
         }
+    }
+
+    /// Half the extent of box geom `g` along world axis `axis` (of its axis-aligned bounding box).
+    fn box_half_extent(&self, g: usize, axis: usize) -> f64 {
+        let gm = self.data.geom_xmat()[g];
+        let size = self.data.model().geom_size()[g];
+        (0..3).map(|i| (gm[3 * axis + i] * size[i]).abs()).sum()
     }
 
     /// Moves the human's hand by one control tick with velocity (vx, vy, yaw rate) in its own

@@ -103,6 +103,20 @@ pub fn run_shipped(file: &str, name: &str, extra: &[&str]) -> (Value, PathBuf) {
     (m, out)
 }
 
+/// One robot's entry of a carrying run: it did not fall, kept its ZMP inside the support
+/// polygon on ≥ 99 % of ticks, missed no tick and had no MPC failure.
+pub fn assert_carried_cleanly(r: &Value) {
+    let id = &r["id"];
+    assert_eq!(r["fell"], false, "robot {id} fell: {r}");
+    assert!(
+        num(r, "zmp_inside_fraction") >= 0.99,
+        "robot {id} ZMP inside {}",
+        num(r, "zmp_inside_fraction")
+    );
+    assert_eq!(r["missed_ticks"], 0, "{r}");
+    assert_eq!(r["mpc_failures"], 0, "{r}");
+}
+
 /// The number `key` of a metrics entry; panics naming the key when it is missing.
 pub fn num(r: &Value, key: &str) -> f64 {
     r[key]

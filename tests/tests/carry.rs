@@ -8,7 +8,7 @@
 //! estimate of eq. (6)–(8) matches the simulator's true hook force (error bounds below); and the
 //! follower's agent subscribes to no key but its own robot's.
 
-use pacc_tests::{agent_subscriptions, num as f, robots, run_shipped};
+use pacc_tests::{agent_subscriptions, assert_carried_cleanly, num as f, robots, run_shipped};
 use serde_json::Value;
 use std::path::Path;
 
@@ -18,20 +18,12 @@ fn run(scenario: &str, name: &str) -> (Value, std::path::PathBuf) {
 
 fn assert_carried(m: &Value, min_payload_height: f64) {
     for r in robots(m).unwrap() {
-        assert_eq!(r["fell"], false, "robot {} fell: {r}", r["id"]);
+        assert_carried_cleanly(&r);
         assert!(f(&r, "min_base_height_m") > 0.25, "{r}");
         assert!(
             f(&r, "max_abs_roll_rad") < 0.3 && f(&r, "max_abs_pitch_rad") < 0.3,
             "{r}"
         );
-        assert!(
-            f(&r, "zmp_inside_fraction") >= 0.99,
-            "robot {} ZMP inside {}",
-            r["id"],
-            f(&r, "zmp_inside_fraction")
-        );
-        assert_eq!(r["missed_ticks"], 0, "{r}");
-        assert_eq!(r["mpc_failures"], 0, "{r}");
     }
     let p = &m["payload"];
     assert_eq!(

@@ -10,22 +10,14 @@
 //! Not asserted, because it is not met (RESULTS.md): over the stairs it slides on the top pallet
 //! for about a second while the robots straddle them. rr-rigid and hr-rigid do not complete the circuit (RESULTS.md).
 
-use pacc_tests::{agent_subscriptions, log, num as f, robots, run_shipped};
+use pacc_tests::{agent_subscriptions, assert_carried_cleanly, log, num as f, robots, run_shipped};
 
 #[test]
 fn rr_rope_completes_the_circuit() {
     let (m, out) = run_shipped("rr-rope.toml", "circuit-rr-rope", &[]);
     assert_eq!(m["circuit_completed"], true, "{m}");
     for r in robots(&m).unwrap() {
-        assert_eq!(r["fell"], false, "robot {} fell: {r}", r["id"]);
-        assert!(
-            f(&r, "zmp_inside_fraction") >= 0.99,
-            "robot {} ZMP inside {}",
-            r["id"],
-            f(&r, "zmp_inside_fraction")
-        );
-        assert_eq!(r["missed_ticks"], 0, "{r}");
-        assert_eq!(r["mpc_failures"], 0, "{r}");
+        assert_carried_cleanly(&r);
         assert_eq!(r["cmd_vel_timeouts"], 0, "{r}");
     }
     // The pair went round: the leader's heading turned by about π.

@@ -11,7 +11,8 @@
 //! before anything starts, naming the field.
 
 use pacc_tests::{
-    agent_subscriptions, num as f, out_dir, pacc_run, robots, run_shipped, workspace,
+    agent_subscriptions, assert_carried_cleanly, num as f, out_dir, pacc_run, robots, run_shipped,
+    workspace,
 };
 use std::path::Path;
 
@@ -85,7 +86,7 @@ fn three_robots_carry_one_frame_on_flat_ground() {
     assert_eq!(roles, ["leader", "follower", "follower"]);
     for r in &rs {
         let id = &r["id"];
-        assert_eq!(r["fell"], false, "robot {id} fell: {r}");
+        assert_carried_cleanly(r);
         assert!(
             f(r, "distance_m") >= MIN_DISTANCE_M,
             "robot {id} walked {} m of the leader's {COMMANDED_M} m",
@@ -97,13 +98,6 @@ fn three_robots_carry_one_frame_on_flat_ground() {
             f(r, "mean_vx_m_s") > 0.0 && f(r, "lateral_drift_m").abs() < 0.5 * f(r, "distance_m"),
             "robot {id} did not walk forward (final x {final_x}): {r}"
         );
-        assert!(
-            f(r, "zmp_inside_fraction") >= 0.99,
-            "robot {id} ZMP inside {}",
-            f(r, "zmp_inside_fraction")
-        );
-        assert_eq!(r["missed_ticks"], 0, "{r}");
-        assert_eq!(r["mpc_failures"], 0, "{r}");
     }
     let p = &m["payload"];
     assert_eq!(p["kind"], "rigid_bar");
