@@ -50,12 +50,31 @@ pub struct Locomotion {
     touched: [bool; 4],
     /// Per leg: the last swing target (where a late foot keeps searching downwards).
     swing_target: [Vector3<f64>; 4],
+    /// Per leg: where the swing foot stumbled on the face of a step this swing, until it has
+    /// risen clear of it.
+    stumble: [Option<Vector3<f64>>; 4],
 }
 
 /// A foot still in the air at its scheduled touch-down searches downwards at this speed…
 const LATE_SEARCH_SPEED_M_S: f64 = 0.4;
 /// …for at most this long, then it is taken as standing.
 const LATE_SEARCH_MAX_S: f64 = 0.5;
+/// A swing foot touching something after this much of its swing…
+const STUMBLE_MIN_PROGRESS: f64 = 0.1;
+/// …this far above its lift-off, while this far from its path, has hit the face of a step…
+const STUMBLE_MIN_RISE_M: f64 = 0.03;
+const STUMBLE_LAG_M: f64 = 0.03;
+const STUMBLE_ABOVE_PATH_M: f64 = 0.01;
+/// …and backs off it this far and rises this much above the point of contact before it goes on.
+const STUMBLE_BACK_OFF_M: f64 = 0.02;
+const STUMBLE_RISE_M: f64 = 0.05;
+const STUMBLE_AIM_ABOVE_M: f64 = 0.02;
+/// A hind foot lifting off this much higher than the front foot on its side steps down…
+const STEP_DOWN_M: f64 = 0.05;
+/// …and its swing apex stays at least this far below the hip…
+const SWING_HIP_CLEARANCE_M: f64 = 0.12;
+/// …but the swing rises at least this high.
+const MIN_SWING_HEIGHT_M: f64 = 0.05;
 
 impl Locomotion {
     /// A walking controller for `model`.
@@ -79,6 +98,7 @@ impl Locomotion {
             early_touch: [None; 4],
             touched: [true; 4],
             swing_target: [Vector3::zeros(); 4],
+            stumble: [None; 4],
         }
     }
 
@@ -227,6 +247,31 @@ impl Locomotion {
             }
             LegPhase::Swing { .. } => None,
         })
+    }
+
+    /// The swing height for `leg` towards `target`: the settings' height, except for a hind foot
+    /// that steps down (the front foot on its side stands more than `STEP_DOWN_M` lower than it
+    /// lifted off): its apex stays `SWING_HIP_CLEARANCE_M` below its hip. The trunk is pitched
+    /// down over such a step, and the full height would fold the leg against the knee limit so
+    /// that the foot misses its touch-down. Front feet lead over unknown ground: always the full
+    /// height.
+    fn swing_height(&self, est: &Estimate, leg: usize, target: &Vector3<f64>) -> f64 {
+        let front = match leg {
+            2 | 3 => leg - 2,
+            _ => return self.settings.swing_height_m,
+        };
+        let steps_down = self
+            .contact_pts
+            .is_some_and(|c| self.lift_off[leg].z - c[front].z > STEP_DOWN_M);
+        if !steps_down {
+            return self.settings.swing_height_m;
+        }
+        let hip_z = (est.base_pos + est.rot * self.model.hips_b[leg]).z;
+        let top = self.lift_off[leg].z.max(target.z);
+        self.settings
+            .swing_height_m
+            .min(hip_z - SWING_HIP_CLEARANCE_M - top)
+            .max(MIN_SWING_HEIGHT_M.min(self.settings.swing_height_m))
     }
 
     /// Swing-leg torques tracking the foot reference `p`, `v` (world frame).
@@ -469,13 +514,6 @@ impl Locomotion {
                     progress,
                     remaining_s,
                 } => {
-                    if progress < 0.5 {
-                        self.touched[leg] = false;
-                        self.early_touch[leg] = None;
-                    } else if blind_steps && est.contact[leg] && self.early_touch[leg].is_none() {
-                        self.touched[leg] = true;
-                        self.early_touch[leg] = Some(est.feet_w[leg]);
-                    }
                     let heuristic = footholds::world(
                         &self.foothold_input(leg, cmd, self.lift_off[leg].z, dpa, vel_z),
                         est.com,
@@ -487,17 +525,56 @@ impl Locomotion {
                         .unwrap_or(heuristic);
                     target.z -= self.settings.touchdown_search_m;
                     self.swing_target[leg] = target;
-                    let (p, v) = match self.early_touch[leg] {
+                    let height = self.swing_height(est, leg, &target);
+                    let (p_nom, v_nom) = swing_point(
+                        self.lift_off[leg],
+                        target,
+                        height,
+                        self.settings.swing_xy_delay,
+                        progress,
+                        self.gait.swing_s(),
+                    );
+                    let foot = est.feet_w[leg];
+                    if progress < STUMBLE_MIN_PROGRESS {
+                        self.stumble[leg] = None;
+                    } else if blind_steps
+                        && est.contact[leg]
+                        && self.early_touch[leg].is_none()
+                        && self.stumble[leg].is_none()
+                        && hits_a_face(&self.lift_off[leg], &p_nom, &foot)
+                    {
+                        self.stumble[leg] = Some(foot);
+                    }
+                    if let Some(at) = self.stumble[leg] {
+                        if !est.contact[leg] && foot.z > at.z + STUMBLE_RISE_M {
+                            self.stumble[leg] = None;
+                        }
+                    }
+                    if progress < 0.5 {
+                        self.touched[leg] = false;
+                        self.early_touch[leg] = None;
+                    } else if blind_steps
+                        && est.contact[leg]
+                        && self.early_touch[leg].is_none()
+                        && self.stumble[leg].is_none()
+                    {
+                        self.touched[leg] = true;
+                        self.early_touch[leg] = Some(foot);
+                    }
+                    let (p, v) = match (self.early_touch[leg], self.stumble[leg]) {
                         // Early touch-down: hold the foot where it found the ground.
-                        Some(p) => (p, Vector3::zeros()),
-                        None => swing_point(
-                            self.lift_off[leg],
-                            target,
-                            self.settings.swing_height_m,
-                            self.settings.swing_xy_delay,
-                            progress,
-                            self.gait.swing_s(),
-                        ),
+                        (Some(p), _) => (p, Vector3::zeros()),
+                        // Stumble reflex: back off the face and straight up until clear of it.
+                        (None, Some(at)) => {
+                            let back = (self.lift_off[leg].xy() - at.xy())
+                                .try_normalize(1e-9)
+                                .unwrap_or_else(Vector2::zeros);
+                            let xy = at.xy() + STUMBLE_BACK_OFF_M * back;
+                            // Aim a little above the height at which it counts as clear.
+                            let z = at.z + STUMBLE_RISE_M + STUMBLE_AIM_ABOVE_M;
+                            (Vector3::new(xy.x, xy.y, z), Vector3::zeros())
+                        }
+                        (None, None) => (p_nom, v_nom),
                     };
                     self.swing_leg(est, leg, &p, &v)
                 }
@@ -537,6 +614,15 @@ impl Locomotion {
     }
 }
 
+/// Whether a swing foot at `foot` that touches something has hit the face of a step: it is
+/// above the ground it lifted off from (`lift_off`), held back from its path point `path`, and
+/// not above that path (a foot landing on a step comes down on it from above).
+fn hits_a_face(lift_off: &Vector3<f64>, path: &Vector3<f64>, foot: &Vector3<f64>) -> bool {
+    foot.z > lift_off.z + STUMBLE_MIN_RISE_M
+        && (path.xy() - foot.xy()).norm() > STUMBLE_LAG_M
+        && path.z > foot.z - STUMBLE_ABOVE_PATH_M
+}
+
 /// Signed distance of `p` inside the convex polygon of the stance feet (positive inside);
 /// None with fewer than three stance feet.
 pub fn polygon_margin(
@@ -566,6 +652,79 @@ pub fn polygon_margin(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mpc::naive::standing_estimate;
+    use pacc_protocol::robot::{ArmDescription, RobotDescription};
+    use pacc_protocol::scenario::ArmMount;
+
+    /// A hind foot lifting off 8 cm above the front foot on its side (a step down) keeps its apex
+    /// `SWING_HIP_CLEARANCE_M` below its hip; level ground, a step up and front feet keep the
+    /// settings' height.
+    #[test]
+    fn swing_apex_stays_below_the_hip_only_for_a_hind_foot_stepping_down() {
+        let robot = RobotDescription::aliengo();
+        let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
+        let settings = WalkSettings {
+            swing_height_m: 0.18,
+            ..WalkSettings::default()
+        };
+        let est = standing_estimate(&robot, &model, 0.0);
+        let height = |raised: [usize; 2], dz: f64, leg: usize| {
+            let mut loco = Locomotion::new(model.clone(), settings.clone(), true);
+            let mut pts = est.feet_w;
+            for l in raised {
+                pts[l].z += dz;
+            }
+            loco.contact_pts = Some(pts);
+            loco.lift_off[leg] = pts[leg];
+            let target = pts[leg] - Vector3::new(0.0, 0.0, settings.touchdown_search_m);
+            (loco.swing_height(&est, leg, &target), pts[leg].z)
+        };
+        let (rl, fl) = (2, 0);
+        let hip_z = (est.base_pos + est.rot * model.hips_b[rl]).z;
+        let (h, lo_z) = height([2, 3], 0.08, rl);
+        assert!(h < settings.swing_height_m - 0.01, "{h}");
+        assert!(
+            (lo_z + h - (hip_z - SWING_HIP_CLEARANCE_M)).abs() < 1e-9,
+            "{h}"
+        );
+        assert_eq!(height([2, 3], 0.0, rl).0, settings.swing_height_m);
+        assert_eq!(height([0, 1], 0.08, rl).0, settings.swing_height_m);
+        assert_eq!(height([2, 3], 0.08, fl).0, settings.swing_height_m);
+        // A step far higher than the hip allows still lifts the foot the minimum.
+        assert_eq!(height([2, 3], 0.3, rl).0, MIN_SWING_HEIGHT_M);
+    }
+
+    /// The stumble test: a touch above the lift-off, held back from and below the path, is a step
+    /// face; a touch on the way down onto a step, one at the lift-off height, or one on the path
+    /// is not.
+    #[test]
+    fn a_swing_foot_held_back_below_its_path_has_hit_a_face() {
+        let lift_off = Vector3::new(0.0, 0.0, 0.02);
+        let rising_path = Vector3::new(0.06, 0.0, 0.15);
+        assert!(hits_a_face(
+            &lift_off,
+            &rising_path,
+            &Vector3::new(0.01, 0.0, 0.10)
+        ));
+        // Landing on a step: the path already goes below the foot.
+        let descending_path = Vector3::new(0.12, 0.0, 0.05);
+        assert!(!hits_a_face(
+            &lift_off,
+            &descending_path,
+            &Vector3::new(0.07, 0.0, 0.18)
+        ));
+        // Still at the ground it left, or on its path.
+        assert!(!hits_a_face(
+            &lift_off,
+            &rising_path,
+            &Vector3::new(0.01, 0.0, 0.04)
+        ));
+        assert!(!hits_a_face(
+            &lift_off,
+            &rising_path,
+            &Vector3::new(0.05, 0.0, 0.12)
+        ));
+    }
 
     #[test]
     fn polygon_margin_is_positive_inside_and_negative_outside() {

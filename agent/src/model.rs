@@ -17,6 +17,8 @@ pub struct BodyModel {
     pub inertia_b: Matrix3<f64>,
     /// Home foot positions relative to the CoM in the trunk frame, p_c of eq. (1).
     pub home_feet_b: [Vector3<f64>; 4],
+    /// Hip (first leg joint) positions in the trunk frame, from the trunk origin.
+    pub hips_b: [Vector3<f64>; 4],
     /// Torque limits per leg joint (hip, thigh, calf).
     pub torque_limit_nm: [f64; 3],
     /// Mass of thigh + calf, for swing-leg gravity compensation.
@@ -72,6 +74,7 @@ impl BodyModel {
                 i[0][0], i[0][1], i[0][2], i[1][0], i[1][1], i[1][2], i[2][0], i[2][1], i[2][2],
             ),
             home_feet_b,
+            hips_b: std::array::from_fn(|leg| Vector3::from(robot.hip_position(leg))),
             torque_limit_nm: robot.torque_limit_nm,
             leg_swing_mass_kg: robot.thigh.mass_kg + robot.calf.mass_kg,
             mu: robot.controller_friction,
