@@ -28,6 +28,11 @@ impl LegKinematics {
         }
     }
 
+    /// Hip joint position of `leg` in the trunk frame.
+    pub fn hip_position(&self, leg: usize) -> Vector3<f64> {
+        self.hips[leg]
+    }
+
     /// Foot (sphere centre) position of `leg` in the trunk frame.
     pub fn foot_position(&self, leg: usize, q: [f64; 3]) -> Vector3<f64> {
         self.foot_and_jacobian(leg, q).0

@@ -36,7 +36,7 @@ impl BodyModel {
         let mut m = robot.trunk.mass_kg;
         let mut mc = Vector3::from(robot.trunk.com_m) * robot.trunk.mass_kg;
         for leg in 0..4 {
-            let hip = Vector3::from(robot.hip_position(leg));
+            let hip = kin.hip_position(leg);
             let hip_com = hip
                 + Vector3::new(
                     robot.hip.com_m[0] * leg_sign_x(leg),
@@ -74,7 +74,7 @@ impl BodyModel {
                 i[0][0], i[0][1], i[0][2], i[1][0], i[1][1], i[1][2], i[2][0], i[2][1], i[2][2],
             ),
             home_feet_b,
-            hips_b: std::array::from_fn(|leg| Vector3::from(robot.hip_position(leg))),
+            hips_b: std::array::from_fn(|leg| kin.hip_position(leg)),
             torque_limit_nm: robot.torque_limit_nm,
             leg_swing_mass_kg: robot.thigh.mass_kg + robot.calf.mass_kg,
             mu: robot.controller_friction,
