@@ -181,3 +181,100 @@ fn terrain_height_follows_the_pallet_stairs() {
     // Beside the pallets (1.2 m wide) it is the floor.
     assert_eq!(w.terrain_height(1.8, 0.7), 0.0);
 }
+
+/// The same pendulum under the carrying load. Walking, the follower only moves once joint 3's
+/// link leans past its 10° dead zone, so the bar is carried under a steady tension H with both
+/// third links leaning by θ₀ towards each other. Each link then resists a longitudinal bar
+/// displacement x with k = (k₃ + W·DE·cos θ₀ + H·DE·sin θ₀) / (DE·cos θ₀)² (W = m g / 2: the
+/// lean and the tension both stiffen it), and the bar rings at T = 2π √(m / 2k).
+/// Here both trunks are held in place and the follower's is moved 0.35 m back once the bar
+/// hangs, which gives about the walking pair's load (θ₀ ≈ 0.39 rad, H ≈ 25 N, RESULTS.md). The
+/// period timed from Σ hook fx must match the formula for the measured θ₀, H and W within 5 %
+/// and be clearly shorter than the untensioned one.
+#[test]
+fn a_tensioned_bar_rings_faster_as_the_lean_and_the_tension_stiffen_its_links() {
+    use nalgebra::{Quaternion, UnitQuaternion};
+    use pacc_agent::arm::ArmModel;
+    let s = pair("kind = \"rigid_bar\"\nmass_kg = 7.0");
+    let mut w = World::new(&s).unwrap();
+    stand_for(&mut w, &s, 1.0);
+    // Both trunks are held where they stand (the arm pivots fixed); the follower's is moved back.
+    let start: Vec<Vec<f64>> = (0..2).map(|i| w.robot_qpos(i)).collect();
+    let hold = |w: &mut World, i: usize, back: f64| {
+        let q = &start[i];
+        let legs: [f64; 12] = std::array::from_fn(|j| q[7 + j]);
+        w.set_configuration(
+            i,
+            [q[0] - back, q[1], q[2]],
+            [q[3], q[4], q[5], q[6]],
+            &legs,
+        );
+    };
+    let pull_ticks = (1.0 / s.control_dt_s) as u64;
+    let pulled = |tick: u64| 0.35 * (tick + 1).min(pull_ticks) as f64 / pull_ticks as f64;
+    for tick in 0..pull_ticks {
+        hold(&mut w, 0, 0.0);
+        hold(&mut w, 1, pulled(tick));
+        hold_stand(&mut w, &s, tick);
+    }
+    let arms: Vec<ArmModel> = s
+        .robots
+        .iter()
+        .map(|r| ArmModel::new(&s.arm, r.arm_mount))
+        .collect();
+    let (mut xs, mut theta, mut h, mut wz) = (Vec::new(), 0.0, 0.0, 0.0);
+    let ticks = (6.0 / s.control_dt_s) as u64;
+    for tick in 0..ticks {
+        hold(&mut w, 0, 0.0);
+        hold(&mut w, 1, pulled(pull_ticks));
+        hold_stand(&mut w, &s, pull_ticks + tick);
+        let f = w.hook_forces();
+        xs.push((
+            tick as f64 * s.control_dt_s,
+            f.iter().map(|(_, f)| f[0]).sum::<f64>(),
+        ));
+        for (i, (_, fi)) in f.iter().enumerate() {
+            h += fi[0].abs() / 2.0;
+            wz += -fi[2] / 2.0;
+            let q = w.robot_qpos(i);
+            let rot = UnitQuaternion::from_quaternion(Quaternion::new(q[3], q[4], q[5], q[6]))
+                .to_rotation_matrix()
+                .into_inner();
+            let th = arms[i].guidance_angles([q[19], q[20], q[21]], &rot).0;
+            theta += th / 2.0;
+        }
+    }
+    let n = ticks as f64;
+    let (theta, h, wz) = (theta / n, h / n, wz / n);
+    let mean = xs.iter().map(|x| x.1).sum::<f64>() / n;
+    let ups: Vec<f64> = xs
+        .windows(2)
+        .filter(|p| p[0].1 < mean && p[1].1 >= mean)
+        .map(|p| p[1].0)
+        .collect();
+    assert!(ups.len() >= 4, "no oscillation: {} up-crossings", ups.len());
+    let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
+    let de = s.arm.segment_m[3];
+    let k3 = s.arm.stiffness_nm_per_rad[2];
+    let (sn, cs) = theta.sin_cos();
+    let k = (k3 + wz * de * cs + h * de * sn) / (de * cs).powi(2);
+    let predicted = std::f64::consts::TAU * (7.0 / (2.0 * k)).sqrt();
+    let untensioned = std::f64::consts::TAU / (9.81 / de + k3 / (3.5 * de * de)).sqrt();
+    println!(
+        "tensioned: θ₀ {theta:.3} rad, H {h:.1} N, W {wz:.1} N; period {period:.3} s over {} cycles; \
+         predicted {predicted:.3} s; untensioned {untensioned:.3} s",
+        ups.len() - 1
+    );
+    assert!(
+        theta > 0.2 && h > 10.0,
+        "the pull did not tension the bar: θ₀ {theta:.3}, H {h:.1}"
+    );
+    assert!(
+        (period / predicted - 1.0).abs() < 0.05,
+        "period {period:.3} s vs the tensioned links' {predicted:.3} s"
+    );
+    assert!(
+        period < 0.95 * untensioned,
+        "period {period:.3} s vs untensioned {untensioned:.3} s"
+    );
+}
