@@ -12,6 +12,7 @@ use crate::mpc::{BaseState, Disturbance, MpcInput, MpcModel, MpcPlan, MpcStatus}
 use crate::swing::swing_point;
 use crate::terrain::{GroundPlane, TerrainEstimate};
 use nalgebra::{Vector2, Vector3};
+use pacc_protocol::controller::SupportModel;
 pub use pacc_protocol::controller::{GaitKind, WalkSettings};
 
 /// Per-tick diagnostics of the walking controller.
@@ -107,14 +108,20 @@ impl Locomotion {
     }
 
     /// Eq. (2): Δp_a, the support-polygon correction for the force at the hook, in the
-    /// horizontal frame (zero in the plain MPC or without an estimate).
-    pub fn delta_pa(&self, est: &Estimate, arm: Option<&ArmWrench>) -> Vector2<f64> {
+    /// horizontal frame (zero in the plain MPC or without an estimate). The hook's x, y are taken
+    /// from the CoM; its height from the CoM (`SupportModel::Legacy`) or from the ground under
+    /// it, `ground` (`SupportModel::Centred`): the frame of eq. (15), of which eq. (2) is the
+    /// static ZMP shift, the hook force's lever about the ground being its height above it.
+    pub fn delta_pa(&self, est: &Estimate, arm: Option<&ArmWrench>, ground: f64) -> Vector2<f64> {
         let Some(w) = arm.filter(|_| self.pacc) else {
             return Vector2::zeros();
         };
         let rt = rot_z(est.rpy.z).transpose();
         let f = rt * w.f_world;
-        let p = rt * (w.tip_world - est.com);
+        let mut p = rt * (w.tip_world - est.com);
+        if self.settings.support == SupportModel::Centred {
+            p.z = w.tip_world.z - ground;
+        }
         let den = self.model.mass_kg * GRAVITY_M_S2 - f.z;
         if den < 1.0 {
             return Vector2::zeros();
@@ -338,7 +345,6 @@ impl Locomotion {
         cmd: [f64; 3],
         arm: Option<&ArmWrench>,
     ) -> MpcInput {
-        let dpa = self.delta_pa(est, arm);
         let cmd = self.smooth_command(t, cmd);
         let (pose, _) = self.reference_pose(est, t, cmd);
         let tg = self.gait_time(t);
@@ -361,6 +367,7 @@ impl Locomotion {
         let yaw0 = pose.z;
         let plane = self.ground(est, &stance_now);
         let ground = plane.height_at(est.com.xy());
+        let dpa = self.delta_pa(est, arm, ground);
         let (roll_ref, pitch_ref) = if self.settings.terrain_following {
             let g = self.settings.terrain_attitude_gain;
             let (r, p) = plane.trunk_roll_pitch(yaw0);
@@ -471,7 +478,6 @@ impl Locomotion {
         cmd: [f64; 3],
         arm: Option<&ArmWrench>,
     ) -> ([f64; 12], WalkDiag) {
-        let dpa = self.delta_pa(est, arm);
         let cmd = self.smooth_command(t, cmd);
         let tg = self.gait_time(t);
         let phases: [LegPhase; 4] = std::array::from_fn(|l| self.gait.leg_phase(l, tg));
@@ -480,6 +486,8 @@ impl Locomotion {
         let dt = self.settings.mpc.dt_s;
         let horizon_s = self.settings.mpc.horizon as f64 * dt;
         self.update_terrain(est, t, &stance);
+        let ground = self.ground(est, &stance).height_at(est.com.xy());
+        let dpa = self.delta_pa(est, arm, ground);
         let vel_z = self.vertical_velocity(est, cmd);
         let blind_steps = self.settings.touchdown_search_m > 0.0;
         let plan = self.plan.as_ref().filter(|(tp, _)| t - tp < horizon_s);
@@ -590,7 +598,6 @@ impl Locomotion {
             self.model.torque_limit_nm,
             self.settings.low_level.torque_fraction,
         );
-        let ground = self.ground(est, &stance).height_at(est.com.xy());
         let h = (est.com.z - ground).max(0.1);
         let m = self.model.mass_kg;
         // Eq. (15) with the arm terms: the true disturbance acts whether or not the MPC models it.
@@ -659,6 +666,51 @@ mod tests {
     use crate::mpc::naive::standing_estimate;
     use pacc_protocol::robot::{ArmDescription, RobotDescription};
     use pacc_protocol::scenario::ArmMount;
+
+    /// Eq. (2) with `SupportModel::Centred` against the ZMP of a body standing still under its
+    /// weight and the hook force, with moments taken about the ground.
+    #[test]
+    fn delta_pa_is_the_static_zmp_shift_with_the_hook_height_above_the_ground() {
+        let robot = RobotDescription::aliengo();
+        let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
+        let centred = WalkSettings {
+            support: SupportModel::Centred,
+            ..WalkSettings::default()
+        };
+        let loco = Locomotion::new(model.clone(), centred.clone(), true);
+        let est = standing_estimate(&robot, &model, 0.0);
+        let (fx, fz, behind, height) = (-20.0, -30.0, 0.4, 0.55);
+        let tip = Vector3::new(est.com.x - behind, est.com.y, height);
+        let w = ArmWrench {
+            f_tip_b: Vector3::zeros(),
+            f_world: Vector3::new(fx, 0.0, fz),
+            tau_world: Vector3::zeros(),
+            tip_world: tip,
+            tip_rel_com_b: tip - est.com,
+            k_bar_xy: [0.0; 2],
+        };
+        // x = (m g x_c + h_tip f_x − x_tip f_z) / (m g − f_z).
+        let mg = model.mass_kg * GRAVITY_M_S2;
+        let zmp = (mg * est.com.x + height * fx - tip.x * fz) / (mg - fz);
+        let d = loco.delta_pa(&est, Some(&w), 0.0);
+        assert!(
+            (d.x - (zmp - est.com.x)).abs() < 1e-9,
+            "{d} vs {}",
+            zmp - est.com.x
+        );
+        assert!(d.y.abs() < 1e-9);
+        // On a 0.2 m step the same hook, 0.2 m lower above its ground, shifts the ZMP less.
+        let d_step = loco.delta_pa(&est, Some(&w), 0.2);
+        assert!((d_step.x - d.x - (-0.2 * fx / (mg - fz))).abs() < 1e-9);
+        // The legacy support model measures the hook's height from the CoM instead.
+        let legacy = Locomotion::new(model.clone(), WalkSettings::default(), true);
+        let d_legacy = legacy.delta_pa(&est, Some(&w), 0.0);
+        assert!((d_legacy.x - d.x - (-est.com.z * fx / (mg - fz))).abs() < 1e-9);
+        assert_eq!(
+            Locomotion::new(model, centred, false).delta_pa(&est, Some(&w), 0.0),
+            Vector2::zeros()
+        );
+    }
 
     /// A hind foot lifting off 8 cm above the front foot on its side (a step down) keeps its apex
     /// `SWING_HIP_CLEARANCE_M` below its hip; level ground, a step up and front feet keep the

@@ -1,8 +1,10 @@
 //! The single-rigid-body model of the robot the MPC and the estimator use: total mass, the
 //! whole-body CoM offset from the trunk origin, and the inertia (from the robot description).
 
+use crate::geometry::{rot_x, rot_y};
 use crate::kinematics::LegKinematics;
 use nalgebra::{Matrix3, Vector3};
+use pacc_protocol::controller::SupportModel;
 use pacc_protocol::robot::{leg_sign_x, leg_sign_y, ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
 
@@ -15,7 +17,8 @@ pub struct BodyModel {
     pub com_offset_b: Vector3<f64>,
     /// Inertia about the CoM in the trunk frame (the MPC's I).
     pub inertia_b: Matrix3<f64>,
-    /// Home foot positions relative to the CoM in the trunk frame, p_c of eq. (1).
+    /// Home foot positions relative to the CoM in the trunk frame, p_c of eq. (1): the home
+    /// pose's feet, centred on the trunk origin or (`SupportModel::Centred`) on the CoM.
     pub home_feet_b: [Vector3<f64>; 4],
     /// Hip (first leg joint) positions in the trunk frame, from the trunk origin.
     pub hips_b: [Vector3<f64>; 4],
@@ -30,27 +33,42 @@ pub struct BodyModel {
 }
 
 impl BodyModel {
-    /// The model of `robot` with `arm` mounted at `mount`.
+    /// The model of `robot` with `arm` mounted at `mount` ([`SupportModel::Legacy`]).
     pub fn new(robot: &RobotDescription, arm: &ArmDescription, mount: ArmMount) -> Self {
+        Self::with_support(robot, arm, mount, SupportModel::Legacy)
+    }
+
+    /// The model of `robot` with `arm` mounted at `mount`, its CoM and home footholds as
+    /// `support` says.
+    pub fn with_support(
+        robot: &RobotDescription,
+        arm: &ArmDescription,
+        mount: ArmMount,
+        support: SupportModel,
+    ) -> Self {
         let kin = LegKinematics::new(robot);
         let mut m = robot.trunk.mass_kg;
         let mut mc = Vector3::from(robot.trunk.com_m) * robot.trunk.mass_kg;
+        let q = robot.home_q_rad;
+        let (rx, ry1, ry2) = (rot_x(q[0]), rot_y(q[1]), rot_y(q[2]));
         for leg in 0..4 {
-            let hip = kin.hip_position(leg);
-            let hip_com = hip
-                + Vector3::new(
-                    robot.hip.com_m[0] * leg_sign_x(leg),
-                    robot.hip.com_m[1] * leg_sign_y(leg),
-                    robot.hip.com_m[2],
-                );
-            let [_, thigh_origin, knee, foot] = kin.joint_positions(leg, robot.home_q_rad);
-            // Thigh and calf centres approximated halfway along each segment.
-            let thigh_mid = (thigh_origin + knee) * 0.5;
-            let calf_mid = (knee + foot) * 0.5;
+            let (sx, sy) = (leg_sign_x(leg), leg_sign_y(leg));
+            let [hip, thigh_origin, knee, foot] = kin.joint_positions(leg, q);
+            let [h, t, c] = [robot.hip.com_m, robot.thigh.com_m, robot.calf.com_m];
+            let hip_com = hip + rx * Vector3::new(sx * h[0], sy * h[1], h[2]);
+            let (thigh_com, calf_com) = match support {
+                // Thigh and calf centres approximated halfway along each segment.
+                SupportModel::Legacy => ((thigh_origin + knee) * 0.5, (knee + foot) * 0.5),
+                // Each link's own CoM, as the simulator's bodies place it.
+                SupportModel::Centred => (
+                    thigh_origin + rx * ry1 * Vector3::new(t[0], sy * t[1], t[2]),
+                    knee + rx * ry1 * ry2 * Vector3::from(c),
+                ),
+            };
             m += robot.hip.mass_kg + robot.thigh.mass_kg + robot.calf.mass_kg;
             mc += hip_com * robot.hip.mass_kg
-                + thigh_mid * robot.thigh.mass_kg
-                + calf_mid * robot.calf.mass_kg;
+                + thigh_com * robot.thigh.mass_kg
+                + calf_com * robot.calf.mass_kg;
         }
         let pts = arm.zero_pose_points();
         let sign = match mount {
@@ -65,7 +83,14 @@ impl BodyModel {
             mc += c * *mass;
         }
         let com = mc / m;
-        let home_feet_b = std::array::from_fn(|leg| kin.foot_position(leg, robot.home_q_rad) - com);
+        // Eq. (1)'s home footholds: the home pose's feet relative to the CoM, spread around the
+        // trunk origin (legacy) or centred on the CoM.
+        let centre = match support {
+            SupportModel::Legacy => com,
+            SupportModel::Centred => Vector3::new(0.0, 0.0, com.z),
+        };
+        let home_feet_b =
+            std::array::from_fn(|leg| kin.foot_position(leg, robot.home_q_rad) - centre);
         let i = robot.mpc_inertia_kg_m2;
         Self {
             mass_kg: m,
@@ -101,5 +126,25 @@ mod tests {
             back.com_offset_b
         );
         assert!(front.com_offset_b.x.abs() < 0.06 && front.com_offset_b.z.abs() < 0.05);
+    }
+
+    /// With `SupportModel::Centred`, eq. (1)'s home footholds keep the hips' spread but are
+    /// centred on the CoM, for either mount (the CoM is ≈ 2 cm off the trunk origin either way).
+    #[test]
+    fn home_footholds_are_centred_on_the_com() {
+        let r = RobotDescription::aliengo();
+        let a = ArmDescription::pacc();
+        let kin = LegKinematics::new(&r);
+        for mount in [ArmMount::Front, ArmMount::Back] {
+            let m = BodyModel::with_support(&r, &a, mount, SupportModel::Centred);
+            assert!(m.com_offset_b.x.abs() > 0.01, "{}", m.com_offset_b);
+            let centroid = m.home_feet_b.iter().fold(Vector3::zeros(), |s, f| s + f) / 4.0;
+            assert!(centroid.xy().norm() < 1e-9, "{mount:?}: {centroid}");
+            for (leg, f) in m.home_feet_b.iter().enumerate() {
+                let p = kin.foot_position(leg, r.home_q_rad);
+                assert!((f.xy() - p.xy()).norm() < 1e-9, "spread of leg {leg}");
+                assert!((f.z - (p.z - m.com_offset_b.z)).abs() < 1e-9);
+            }
+        }
     }
 }

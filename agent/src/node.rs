@@ -102,7 +102,12 @@ impl Agent {
             .robot_spec(id.0)
             .ok_or(AgentError::UnknownRobot(id))?;
         let c = &scenario.controller;
-        let model = BodyModel::new(&scenario.robot, &scenario.arm, spec.arm_mount);
+        let model = BodyModel::with_support(
+            &scenario.robot,
+            &scenario.arm,
+            spec.arm_mount,
+            c.walk.support,
+        );
         let stand = StandController::new(
             &scenario.robot,
             &scenario.arm,

@@ -14,12 +14,32 @@ pub enum GaitKind {
     Trot,
 }
 
+/// Where the walking controller takes the robot's weight to sit, for balance and footholds
+/// (RESULTS.md, "the leader walks faster than commanded").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SupportModel {
+    /// Leg link masses at mid-segment (the CoM 7 mm behind and 4 mm below MuJoCo's), eq. (1)'s
+    /// home footholds around the trunk origin, eq. (2)'s hook lever measured from the CoM. The
+    /// shipped circuit results were measured with it; a robot with its arm at the back walks
+    /// up to 30 % faster than commanded.
+    #[default]
+    Legacy,
+    /// Each leg link's own CoM (MuJoCo's whole-body CoM to 1e-9 m), eq. (1)'s home footholds
+    /// centred on that CoM, eq. (2)'s hook lever measured from the ground (the frame of
+    /// eq. 15). Carrying leaders walk their commanded speed; on the circuit it does not yet
+    /// keep the rope pair up on the stairs.
+    Centred,
+}
+
 /// Settings of the walking controller.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WalkSettings {
     /// Gait.
     pub gait: GaitKind,
+    /// The body and support model.
+    pub support: SupportModel,
     /// Swing apex above the lift-off/touch-down points.
     pub swing_height_m: f64,
     /// The swing foot's forward motion is delayed by this fraction of the swing at both ends
@@ -61,6 +81,7 @@ impl Default for WalkSettings {
     fn default() -> Self {
         Self {
             gait: GaitKind::Crawl,
+            support: SupportModel::Legacy,
             swing_height_m: 0.07,
             swing_xy_delay: 0.0,
             touchdown_search_m: 0.0,

@@ -50,6 +50,7 @@ struct RobotHandles {
     id: RobotId,
     feet: [usize; N_LEGS],
     hook_site: usize,
+    trunk_body: usize,
     qpos_adr: usize,
     dof_adr: usize,
     leg_qpos: [usize; N_LEG_JOINTS],
@@ -293,6 +294,11 @@ impl World {
             qpos[*adr] = *q;
         }
         self.data.forward();
+    }
+
+    /// Ground-truth centre of mass of robot `idx` (trunk, legs and arm; world frame).
+    pub fn robot_com(&self, idx: usize) -> [f64; 3] {
+        self.data.subtree_com()[self.robots[idx].trunk_body]
     }
 
     /// World position of robot `idx`'s foot sphere centre.
@@ -693,6 +699,7 @@ fn handles(model: &MjModel, id: RobotId, scenario: &Scenario) -> Result<RobotHan
         id,
         feet,
         hook_site: find(MjtObjBase::mjOBJ_SITE, n.hook())?,
+        trunk_body: model.jnt_bodyid()[root] as usize,
         qpos_adr: model.jnt_qposadr()[root] as usize,
         dof_adr: model.jnt_dofadr()[root] as usize,
         leg_qpos,

@@ -125,6 +125,21 @@ fn rr_rigid_bar_on_flat_ground() {
     }
 }
 
+/// The rigid bar with the centred support model: carried as cleanly, with the paper's force
+/// signs, and the leader walks its commanded 0.1 m/s for 25 s (2.5 m) within 5 %. With the
+/// legacy model it walks 3.45 m (RESULTS.md).
+#[test]
+fn rr_rigid_bar_with_the_centred_support_model_keeps_the_commanded_speed() {
+    let (m, _) = run("rr-rigid-flat-centred.toml", "carry-rr-rigid-centred");
+    assert_carried(&m, 0.05);
+    let rs = robots(&m).unwrap();
+    let (leader, follower) = (&rs[0], &rs[1]);
+    assert!(f(leader, "fx_mean_n") < 0.0 && f(follower, "fx_mean_n") > 0.0);
+    let d = f(leader, "distance_m");
+    assert!((d - 2.5).abs() <= 0.125, "leader walked {d} m for 2.5 m");
+    assert!(f(follower, "distance_m") > 2.0, "{follower}");
+}
+
 #[test]
 fn rr_rope_on_flat_ground_keeps_the_payload_up() {
     let (m, _) = run("rr-rope-flat.toml", "carry-rr-rope");
