@@ -29,6 +29,28 @@ fn stand_for(world: &mut World, scenario: &Scenario, seconds: f64) {
     }
 }
 
+/// The mean period of a sampled oscillation `(t, value)`, timed from its up-crossings of the
+/// mean, and the number of whole cycles it spans (at least three).
+fn ring_period(xs: &[(f64, f64)]) -> (f64, usize) {
+    let mean = xs.iter().map(|x| x.1).sum::<f64>() / xs.len() as f64;
+    let ups: Vec<f64> = xs
+        .windows(2)
+        .filter(|p| p[0].1 < mean && p[1].1 >= mean)
+        .map(|p| p[1].0)
+        .collect();
+    assert!(ups.len() >= 4, "no oscillation: {} up-crossings", ups.len());
+    let cycles = ups.len() - 1;
+    ((ups[cycles] - ups[0]) / cycles as f64, cycles)
+}
+
+/// The third link DE as a pendulum carrying half the 7 kg bar, stiffened by joint 3's spring:
+/// ω² = g/DE + k₃/(m/2 · DE²).
+fn sprung_pendulum_period(s: &Scenario) -> f64 {
+    let de = s.arm.segment_m[3];
+    let k3 = s.arm.stiffness_nm_per_rad[2];
+    std::f64::consts::TAU / (9.81 / de + k3 / (3.5 * de * de)).sqrt()
+}
+
 fn pair(payload: &str) -> Scenario {
     Scenario::from_toml(&format!(
         "name = \"p\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = -1.6 }}\n[payload]\n{payload}\n"
@@ -135,22 +157,11 @@ fn rigid_bar_free_oscillation_is_the_sprung_pendulum_of_the_third_link() {
         let fx: f64 = w.hook_forces().iter().map(|(_, f)| f[0]).sum();
         xs.push((tick as f64 * s.control_dt_s, fx));
     }
-    let mean = xs.iter().map(|x| x.1).sum::<f64>() / xs.len() as f64;
-    let ups: Vec<f64> = xs
-        .windows(2)
-        .filter(|p| p[0].1 < mean && p[1].1 >= mean)
-        .map(|p| p[1].0)
-        .collect();
-    assert!(ups.len() >= 4, "no oscillation: {} up-crossings", ups.len());
-    let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
+    let (period, cycles) = ring_period(&xs);
     let de = s.arm.segment_m[3];
-    let k3 = s.arm.stiffness_nm_per_rad[2];
-    let m_half = 3.5;
-    let omega = (9.81 / de + k3 / (m_half * de * de)).sqrt();
-    let predicted = std::f64::consts::TAU / omega;
+    let predicted = sprung_pendulum_period(&s);
     println!(
-        "free longitudinal period {period:.3} s over {} cycles; sprung pendulum {predicted:.3} s; 2π√(DE/g) = {:.3} s",
-        ups.len() - 1,
+        "free longitudinal period {period:.3} s over {cycles} cycles; sprung pendulum {predicted:.3} s; 2π√(DE/g) = {:.3} s",
         std::f64::consts::TAU * (de / 9.81).sqrt()
     );
     assert!(
@@ -246,24 +257,16 @@ fn a_tensioned_bar_rings_faster_as_the_lean_and_the_tension_stiffen_its_links() 
     }
     let n = ticks as f64;
     let (theta, h, wz) = (theta / n, h / n, wz / n);
-    let mean = xs.iter().map(|x| x.1).sum::<f64>() / n;
-    let ups: Vec<f64> = xs
-        .windows(2)
-        .filter(|p| p[0].1 < mean && p[1].1 >= mean)
-        .map(|p| p[1].0)
-        .collect();
-    assert!(ups.len() >= 4, "no oscillation: {} up-crossings", ups.len());
-    let period = (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64;
+    let (period, cycles) = ring_period(&xs);
     let de = s.arm.segment_m[3];
     let k3 = s.arm.stiffness_nm_per_rad[2];
     let (sn, cs) = theta.sin_cos();
     let k = (k3 + wz * de * cs + h * de * sn) / (de * cs).powi(2);
     let predicted = std::f64::consts::TAU * (7.0 / (2.0 * k)).sqrt();
-    let untensioned = std::f64::consts::TAU / (9.81 / de + k3 / (3.5 * de * de)).sqrt();
+    let untensioned = sprung_pendulum_period(&s);
     println!(
-        "tensioned: θ₀ {theta:.3} rad, H {h:.1} N, W {wz:.1} N; period {period:.3} s over {} cycles; \
-         predicted {predicted:.3} s; untensioned {untensioned:.3} s",
-        ups.len() - 1
+        "tensioned: θ₀ {theta:.3} rad, H {h:.1} N, W {wz:.1} N; period {period:.3} s over {cycles} cycles; \
+         predicted {predicted:.3} s; untensioned {untensioned:.3} s"
     );
     assert!(
         theta > 0.2 && h > 10.0,
