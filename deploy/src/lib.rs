@@ -14,6 +14,8 @@
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 //! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments.
+//! - [`sweep`]: `pacc sweep`: one scenario run per combination of overridden settings, with a
+//!   table of the outcomes (falls, ZMP, circuit).
 //!
 //! Zenoh configuration files for every deployment layout are in `deploy/zenoh/`, systemd units
 //! in `deploy/systemd/`; `deploy/README.md` is the multi-host guide.
@@ -27,3 +29,4 @@ pub mod plots;
 pub mod process;
 pub mod recorder;
 pub mod router;
+pub mod sweep;

@@ -4,6 +4,7 @@ use pacc_deploy::inject::{self, InjectArgs};
 use pacc_deploy::launcher::{run, RunArgs};
 use pacc_deploy::process::{init_logging, Shutdown};
 use pacc_deploy::router::{self, RouterArgs};
+use pacc_deploy::sweep::{self, SweepArgs};
 use std::process::ExitCode;
 
 /// Launch PACC runs.
@@ -22,6 +23,9 @@ enum Cmd {
     Inject(InjectArgs),
     /// Run a Zenoh router (multi-host deployments) until Ctrl-C.
     Router(RouterArgs),
+    /// Run a scenario once per combination of overridden settings (`--set KEY=V1,V2`), with a
+    /// table of the outcomes in `<out>/sweep.md` and `<out>/sweep.json`.
+    Sweep(SweepArgs),
 }
 
 fn main() -> ExitCode {
@@ -46,6 +50,21 @@ fn main() -> ExitCode {
             Ok(sent) => {
                 println!("{}", serde_json::to_string(&sent).unwrap_or_default());
                 ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
+        Cmd::Sweep(args) => match sweep::run(&args, &shutdown) {
+            Ok(runs) => {
+                print!("{}", sweep::table(&runs));
+                println!("sweep of {} runs in {}", runs.len(), args.out.display());
+                if runs.iter().all(|r| r.completed) {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::from(1)
+                }
             }
             Err(e) => {
                 eprintln!("error: {e:#}");

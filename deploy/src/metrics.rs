@@ -15,6 +15,10 @@ pub struct RobotMetrics {
     pub role: Role,
     /// Fell (trunk below 0.18 m or tilted past 1 rad at any tick).
     pub fell: bool,
+    /// When it first fell (simulated time; None: it did not).
+    pub fell_at_s: Option<f64>,
+    /// Where its trunk was then (world x, y).
+    pub fell_at_xy_m: Option<[f64; 2]>,
     /// Horizontal distance from start to end.
     pub distance_m: f64,
     /// Minimum trunk height.
@@ -134,6 +138,8 @@ impl Metrics {
                     id: r.robot.0,
                     role: r.role,
                     fell: r.fell,
+                    fell_at_s: r.fall.map(|f| f.time_s),
+                    fell_at_xy_m: r.fall.map(|f| [f.pos_m[0], f.pos_m[1]]),
                     distance_m: r.distance_m,
                     min_base_height_m: r.min_base_height_m,
                     mean_base_height_m: r.mean_base_height_m,

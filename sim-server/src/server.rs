@@ -598,7 +598,7 @@ pub fn run(
             let mut leader_pos = None;
             for (i, s) in slots.iter_mut().enumerate() {
                 let pose = world.base_pose(i);
-                s.stats.observe(&pose);
+                s.stats.observe(&pose, world.time_s());
                 if scenario.leader_robot() == Some(s.id.0)
                     || (i == 0 && scenario.leader_robot().is_none())
                 {

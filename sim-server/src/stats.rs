@@ -2,7 +2,7 @@
 
 use crate::world::BasePose;
 use nalgebra::{Quaternion, UnitQuaternion};
-use pacc_protocol::messages::report::RobotStats;
+use pacc_protocol::messages::report::{FallPoint, RobotStats};
 use pacc_protocol::scenario::Role;
 use pacc_protocol::RobotId;
 
@@ -86,7 +86,7 @@ pub struct StatsAccumulator {
     n: u64,
     max_roll: f64,
     max_pitch: f64,
-    fell: bool,
+    fall: Option<FallPoint>,
     sum_vx: f64,
     /// Ticks without this robot's command for that tick.
     pub missed_ticks: u64,
@@ -113,7 +113,7 @@ impl StatsAccumulator {
             n: 0,
             max_roll: 0.0,
             max_pitch: 0.0,
-            fell: false,
+            fall: None,
             sum_vx: 0.0,
             missed_ticks: 0,
             bad_messages: 0,
@@ -122,8 +122,8 @@ impl StatsAccumulator {
         }
     }
 
-    /// Adds one tick's pose.
-    pub fn observe(&mut self, pose: &BasePose) {
+    /// Adds one tick's pose, at simulated time `time_s`.
+    pub fn observe(&mut self, pose: &BasePose, time_s: f64) {
         let [roll, pitch, yaw] = rpy(pose.quat_wxyz);
         match self.start {
             None => {
@@ -146,14 +146,18 @@ impl StatsAccumulator {
         self.n += 1;
         self.max_roll = self.max_roll.max(roll.abs());
         self.max_pitch = self.max_pitch.max(pitch.abs());
-        if h < FALL_HEIGHT_M || roll.abs() > FALL_TILT_RAD || pitch.abs() > FALL_TILT_RAD {
-            self.fell = true;
+        let down = h < FALL_HEIGHT_M || roll.abs() > FALL_TILT_RAD || pitch.abs() > FALL_TILT_RAD;
+        if down && self.fall.is_none() {
+            self.fall = Some(FallPoint {
+                time_s,
+                pos_m: pose.pos_m,
+            });
         }
     }
 
     /// Whether the robot has fallen so far.
     pub fn fell(&self) -> bool {
-        self.fell
+        self.fall.is_some()
     }
 
     /// The statistics so far.
@@ -163,7 +167,8 @@ impl StatsAccumulator {
         RobotStats {
             robot: self.robot,
             role: self.role,
-            fell: self.fell,
+            fell: self.fall.is_some(),
+            fall: self.fall,
             distance_m: dx.hypot(dy),
             min_base_height_m: if self.n > 0 { self.min_h } else { 0.0 },
             mean_base_height_m: if self.n > 0 {
@@ -254,7 +259,7 @@ mod tests {
         for i in 0..=n {
             let t = i as f64 / n as f64;
             let yaw = std::f64::consts::FRAC_PI_2 + 8.0 * t;
-            s.observe(&pose(-0.1 * t, 2.0 * t, 0.33, yaw));
+            s.observe(&pose(-0.1 * t, 2.0 * t, 0.33, yaw), t);
         }
         let r = s.finish(vec![]);
         assert!((r.distance_m - (2.0f64.hypot(0.1))).abs() < 1e-9);
@@ -275,9 +280,19 @@ mod tests {
     #[test]
     fn low_trunk_is_a_fall() {
         let mut s = StatsAccumulator::new(RobotId(1), Role::Follower);
-        s.observe(&pose(0.0, 0.0, 0.33, 0.0));
-        s.observe(&pose(0.0, 0.0, 0.1, 0.0));
-        assert!(s.finish(vec![]).fell);
+        s.observe(&pose(0.0, 0.0, 0.33, 0.0), 0.0);
+        s.observe(&pose(0.5, 0.0, 0.1, 0.0), 0.002);
+        s.observe(&pose(0.6, 0.0, 0.05, 0.0), 0.004);
+        let r = s.finish(vec![]);
+        assert!(r.fell);
+        // The first tick down is the fall point, not a later one.
+        assert_eq!(
+            r.fall,
+            Some(FallPoint {
+                time_s: 0.002,
+                pos_m: [0.5, 0.0, 0.1]
+            })
+        );
     }
 
     #[test]

@@ -130,6 +130,15 @@ pub struct PayloadStats {
     pub touching_ticks: u64,
 }
 
+/// The first tick at which a robot counted as fallen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FallPoint {
+    /// Simulated time.
+    pub time_s: f64,
+    /// Trunk position (world).
+    pub pos_m: [f64; 3],
+}
+
 /// Per-robot statistics the sim-server gathers from ground truth over a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RobotStats {
@@ -139,6 +148,8 @@ pub struct RobotStats {
     pub role: Role,
     /// Whether it fell (trunk below the fall height or tilted past the fall angle).
     pub fell: bool,
+    /// When and where it first fell (None: it did not).
+    pub fall: Option<FallPoint>,
     /// Horizontal distance from start to end.
     pub distance_m: f64,
     /// Minimum trunk height over the run.
