@@ -39,6 +39,20 @@ pub struct RunArgs {
     /// World name on Zenoh (default: scenario name plus a unique suffix).
     #[arg(long)]
     pub world: Option<String>,
+    /// Duration, binaries and network of the processes.
+    #[command(flatten)]
+    pub launch: LaunchOptions,
+    /// Loopback port the launcher's Zenoh peer listens on (default: a free one).
+    #[arg(long)]
+    pub port: Option<u16>,
+    /// Drive the leader from this terminal.
+    #[arg(long)]
+    pub teleop: bool,
+}
+
+/// The options of a launch that `pacc run` and `pacc sweep` share.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct LaunchOptions {
     /// Override the scenario's duration.
     #[arg(long)]
     pub duration_s: Option<f64>,
@@ -48,12 +62,6 @@ pub struct RunArgs {
     /// A Zenoh configuration file for every process (default: peers on loopback).
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
-    /// Loopback port the launcher's Zenoh peer listens on (default: a free one).
-    #[arg(long)]
-    pub port: Option<u16>,
-    /// Drive the leader from this terminal.
-    #[arg(long)]
-    pub teleop: bool,
 }
 
 struct Proc {
@@ -168,7 +176,7 @@ fn render_snapshots(bin_dir: &Path, json: &Path, png: &Path) {
 /// Runs a scenario; returns the metrics (also written to `<out>/metrics.json`).
 pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut scenario = Scenario::from_path(&args.scenario)?;
-    if let Some(d) = args.duration_s {
+    if let Some(d) = args.launch.duration_s {
         scenario.duration_s = d;
         scenario.validate()?;
     }
@@ -179,7 +187,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             .unwrap_or_else(|| default_world(&scenario.name)),
     )?;
     let keys = Keys::new(world.clone());
-    let bin_dir = match &args.bin_dir {
+    let bin_dir = match &args.launch.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()?
             .parent()
@@ -194,7 +202,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     std::fs::create_dir_all(args.out.join("logs"))
         .with_context(|| format!("creating {}", args.out.display()))?;
 
-    let (own, child_net) = match &args.zenoh_config {
+    let (own, child_net) = match &args.launch.zenoh_config {
         Some(file) => {
             let z = ZenohArgs {
                 zenoh_config: Some(std::fs::canonicalize(file)?),
@@ -314,7 +322,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         "--snapshots".to_string(),
         snapshots_json.display().to_string(),
     ];
-    if let Some(d) = args.duration_s {
+    if let Some(d) = args.launch.duration_s {
         sim_extra.extend(["--duration-s".to_string(), d.to_string()]);
     }
     procs.push(spawn("sim", &bins[0], common(&sim_extra), Stdio::null())?);

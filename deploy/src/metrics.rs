@@ -137,7 +137,7 @@ impl Metrics {
                 RobotMetrics {
                     id: r.robot.0,
                     role: r.role,
-                    fell: r.fell,
+                    fell: r.fall.is_some(),
                     fell_at_s: r.fall.map(|f| f.time_s),
                     fell_at_xy_m: r.fall.map(|f| [f.pos_m[0], f.pos_m[1]]),
                     distance_m: r.distance_m,

@@ -8,7 +8,7 @@
 //! summarise them. Every combination is checked against the scenario schema before the first
 //! run starts, so a wrong key fails at once, naming the field.
 
-use crate::launcher::{self, RunArgs};
+use crate::launcher::{self, LaunchOptions, RunArgs};
 use crate::metrics::Metrics;
 use crate::process::Shutdown;
 use anyhow::{bail, Context, Result};
@@ -32,15 +32,9 @@ pub struct SweepArgs {
     /// Repeat `--set` to sweep several settings: every combination runs.
     #[arg(long = "set", required = true)]
     pub set: Vec<String>,
-    /// Override the scenario's duration in every run.
-    #[arg(long)]
-    pub duration_s: Option<f64>,
-    /// Folder holding pacc-sim, pacc-agent and pacc-leader (default: this binary's folder).
-    #[arg(long)]
-    pub bin_dir: Option<PathBuf>,
-    /// A Zenoh configuration file for every process (default: peers on loopback).
-    #[arg(long)]
-    pub zenoh_config: Option<PathBuf>,
+    /// Duration, binaries and network of every run.
+    #[command(flatten)]
+    pub launch: LaunchOptions,
 }
 
 /// One swept setting: a dotted path and the values it takes.
@@ -334,9 +328,7 @@ pub fn run(args: &SweepArgs, shutdown: &Shutdown) -> Result<Vec<SweepRun>> {
                 scenario: path,
                 out: dir,
                 world: None,
-                duration_s: args.duration_s,
-                bin_dir: args.bin_dir.clone(),
-                zenoh_config: args.zenoh_config.clone(),
+                launch: args.launch.clone(),
                 port: None,
                 teleop: false,
             },

@@ -169,7 +169,6 @@ fn robot_stats(id: u16, role: Role, fell: bool) -> RobotStats {
     RobotStats {
         robot: RobotId(id),
         role,
-        fell,
         fall: fell.then_some(FallPoint {
             time_s: 38.75,
             pos_m: [2.0, -0.1, 0.12],

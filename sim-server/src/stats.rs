@@ -167,7 +167,6 @@ impl StatsAccumulator {
         RobotStats {
             robot: self.robot,
             role: self.role,
-            fell: self.fall.is_some(),
             fall: self.fall,
             distance_m: dx.hypot(dy),
             min_base_height_m: if self.n > 0 { self.min_h } else { 0.0 },
@@ -273,7 +272,7 @@ mod tests {
             "{}",
             r.yaw_change_rad
         );
-        assert!(!r.fell);
+        assert!(r.fall.is_none());
         assert!((r.min_base_height_m - 0.33).abs() < 1e-12);
     }
 
@@ -284,7 +283,6 @@ mod tests {
         s.observe(&pose(0.5, 0.0, 0.1, 0.0), 0.002);
         s.observe(&pose(0.6, 0.0, 0.05, 0.0), 0.004);
         let r = s.finish(vec![]);
-        assert!(r.fell);
         // The first tick down is the fall point, not a later one.
         assert_eq!(
             r.fall,

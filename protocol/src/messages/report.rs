@@ -146,9 +146,8 @@ pub struct RobotStats {
     pub robot: RobotId,
     /// Its role in the scenario.
     pub role: Role,
-    /// Whether it fell (trunk below the fall height or tilted past the fall angle).
-    pub fell: bool,
-    /// When and where it first fell (None: it did not).
+    /// When and where it first fell, the trunk below the fall height or tilted past the fall
+    /// angle (None: it did not fall).
     pub fall: Option<FallPoint>,
     /// Horizontal distance from start to end.
     pub distance_m: f64,
