@@ -334,7 +334,7 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
         "rejoined at tick {rejoin_tick} ({} ticks damped, robot fell: {}, min height {:.3} m); \
          {walking}; final height {final_z:.3} m, distance {:.2} m",
         rejoin_tick - lost_tick,
-        r["fell"],
+        !r["fall"].is_null(),
         f(r, "min_base_height_m"),
         f(r, "distance_m")
     );
@@ -368,7 +368,7 @@ fn sim_server_restart_agents_and_leader_keep_their_processes_and_run_the_new_epi
     assert_eq!(report["ticks"], 3000);
     let r = &report["robots"][0];
     assert_eq!(r["missed_ticks"], 0, "{r}");
-    assert_eq!(r["fell"], false, "{r}");
+    assert!(r["fall"].is_null(), "{r}");
     // 0.2 m/s from t = 1 s: ≈ 1 m in the 6 s episode.
     assert!(f(r, "distance_m") > 0.6, "did not walk in episode 2: {r}");
     // Same processes: they were never restarted, and they stop cleanly on the new sim's

@@ -115,7 +115,7 @@ fn rr_rigid_flat_runs_to_completion_across_network_namespaces() {
     let robots = r["robots"].as_array().expect("robots");
     assert_eq!(robots.len(), 2);
     for rb in robots {
-        assert_eq!(rb["fell"], false, "{rb}");
+        assert!(rb["fall"].is_null(), "{rb}");
         assert_eq!(rb["missed_ticks"], 0, "robot {}: {rb}", rb["robot"]);
         assert_eq!(rb["bad_messages"], 0, "{rb}");
         assert!(rb["distance_m"].as_f64().unwrap() > 1.5, "{rb}");
