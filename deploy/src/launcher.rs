@@ -48,6 +48,9 @@ pub struct RunArgs {
     /// Drive the leader from this terminal.
     #[arg(long)]
     pub teleop: bool,
+    /// No progress bar (runs side by side in `pacc sweep --jobs`).
+    #[arg(skip)]
+    pub quiet: bool,
 }
 
 /// The options of a launch that `pacc run` and `pacc sweep` share.
@@ -173,6 +176,9 @@ fn render_snapshots(bin_dir: &Path, json: &Path, png: &Path) {
     }
 }
 
+/// Held from a loopback port's pick to the launcher's peer listening on it.
+static PORT_PICK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Runs a scenario; returns the metrics (also written to `<out>/metrics.json`).
 pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut scenario = Scenario::from_path(&args.scenario)?;
@@ -202,6 +208,9 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     std::fs::create_dir_all(args.out.join("logs"))
         .with_context(|| format!("creating {}", args.out.display()))?;
 
+    // Side by side (`pacc sweep --jobs`): no other run may take the port between its pick and
+    // this peer listening on it.
+    let pick = PORT_PICK.lock().unwrap_or_else(|e| e.into_inner());
     let (own, child_net) = match &args.launch.zenoh_config {
         Some(file) => {
             let z = ZenohArgs {
@@ -233,6 +242,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         }
     };
     let session = own.open()?;
+    drop(pick);
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let (tx, rx) = mpsc::channel::<Record>();
     let t1 = tx.clone();
@@ -354,7 +364,12 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     tracing::info!(world = %world, processes = procs.len(), out = %args.out.display(), "started");
 
     let total = scenario.total_ticks();
-    let bar = indicatif::ProgressBar::new(total);
+    let bar = if args.quiet {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(total)
+    };
+    bar.set_length(total);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} ticks  {msg}")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),

@@ -15,7 +15,9 @@ use anyhow::{bail, Context, Result};
 use pacc_protocol::scenario::{Role, Scenario};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// What `pacc sweep` was asked to do.
 #[derive(Debug, Clone, clap::Args)]
@@ -32,6 +34,12 @@ pub struct SweepArgs {
     /// Repeat `--set` to sweep several settings: every combination runs.
     #[arg(long = "set", required = true)]
     pub set: Vec<String>,
+    /// How many runs at once. Each run is its own set of processes on its own loopback
+    /// network, and a lockstep run's numbers do not depend on how many run beside it, only its
+    /// wall time does. On a shared Zenoh network (`--zenoh-config`) the runs are kept apart by
+    /// their world names.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    pub jobs: u16,
     /// Duration, binaries and network of every run.
     #[command(flatten)]
     pub launch: LaunchOptions,
@@ -312,38 +320,85 @@ pub fn run(args: &SweepArgs, shutdown: &Shutdown) -> Result<Vec<SweepRun>> {
         variants.push((combo, variant));
     }
     std::fs::create_dir_all(&args.out)?;
-    let mut runs = Vec::new();
-    for (k, (combo, variant)) in variants.iter().enumerate() {
-        if shutdown.requested() {
+    let n = variants.len();
+    let next = AtomicUsize::new(0);
+    let finished: Mutex<Vec<Option<SweepRun>>> = Mutex::new(vec![None; n]);
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    let quiet = args.jobs > 1;
+    let worker = || loop {
+        if shutdown.requested() || lock(&failure).is_some() {
             break;
         }
-        let dir_name = format!("run-{k:02}");
-        let dir = args.out.join(&dir_name);
-        std::fs::create_dir_all(&dir)?;
-        let path = dir.join("scenario.toml");
-        std::fs::write(&path, variant)?;
-        tracing::info!(run = %dir_name, settings = ?combo, "sweep run {}/{}", k + 1, variants.len());
-        let m = launcher::run(
-            &RunArgs {
-                scenario: path,
-                out: dir,
-                world: None,
-                launch: args.launch.clone(),
-                port: None,
-                teleop: false,
-            },
-            shutdown,
-        )
-        .with_context(|| format!("sweep run {dir_name}"))?;
-        runs.push(SweepRun::new(dir_name, combo, &m));
-        // Rewritten after every run: an interrupted sweep keeps what it measured.
-        std::fs::write(
-            args.out.join("sweep.json"),
-            serde_json::to_string_pretty(&runs)?,
-        )?;
-        std::fs::write(args.out.join("sweep.md"), table(&runs))?;
+        let k = next.fetch_add(1, Ordering::SeqCst);
+        let Some((combo, variant)) = variants.get(k) else {
+            break;
+        };
+        let outcome = run_one(args, k, n, combo, variant, quiet, shutdown).and_then(|run| {
+            let mut done = lock(&finished);
+            done[k] = Some(run);
+            // Rewritten after every run: an interrupted sweep keeps what it measured.
+            write_tables(&args.out, &done)
+        });
+        if let Err(e) = outcome {
+            lock(&failure).get_or_insert(e);
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 0..usize::from(args.jobs).min(n) {
+            s.spawn(worker);
+        }
+    });
+    if let Some(e) = lock(&failure).take() {
+        return Err(e);
     }
+    let runs = lock(&finished).iter().flatten().cloned().collect();
     Ok(runs)
+}
+
+/// A mutex's data, also after a panic in another run's thread (the data stays consistent:
+/// every writer replaces a whole entry).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Runs variant `k` of `n` in `run-kk/`.
+fn run_one(
+    args: &SweepArgs,
+    k: usize,
+    n: usize,
+    combo: &[(String, toml::Value)],
+    variant: &str,
+    quiet: bool,
+    shutdown: &Shutdown,
+) -> Result<SweepRun> {
+    let dir_name = format!("run-{k:02}");
+    let dir = args.out.join(&dir_name);
+    std::fs::create_dir_all(&dir)?;
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, variant)?;
+    tracing::info!(run = %dir_name, settings = ?combo, "sweep run {}/{n}", k + 1);
+    let m = launcher::run(
+        &RunArgs {
+            scenario: path,
+            out: dir,
+            world: None,
+            launch: args.launch.clone(),
+            port: None,
+            teleop: false,
+            quiet,
+        },
+        shutdown,
+    )
+    .with_context(|| format!("sweep run {dir_name}"))?;
+    Ok(SweepRun::new(dir_name, combo, &m))
+}
+
+/// `sweep.json` and `sweep.md` of the runs finished so far, in run order.
+fn write_tables(out: &Path, done: &[Option<SweepRun>]) -> Result<()> {
+    let runs: Vec<SweepRun> = done.iter().flatten().cloned().collect();
+    std::fs::write(out.join("sweep.json"), serde_json::to_string_pretty(&runs)?)?;
+    std::fs::write(out.join("sweep.md"), table(&runs))?;
+    Ok(())
 }
 
 #[cfg(test)]

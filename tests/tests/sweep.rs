@@ -3,7 +3,8 @@
 //! Proves, with the real processes: each run gets its own folder holding the scenario file it
 //! ran and its own `metrics.json`; `sweep.json` and `sweep.md` record the settings and each
 //! robot's first fall, with its time and place (a stand PD too weak to hold the robots makes
-//! them fall, the shipped one does not); a key the scenario schema does not have fails before
+//! them fall, the shipped one does not); runs side by side (`--jobs`) give the numbers of runs
+//! one after the other, in the same order; a key the scenario schema does not have fails before
 //! any run starts, naming the field.
 //!
 //! Run with `cargo build --release --workspace --bins && cargo test --release -p pacc-tests`.
@@ -19,12 +20,17 @@ fn read_json(path: &Path) -> Value {
 }
 
 fn sweep(out: &Path, set: &str) -> std::process::Output {
+    sweep_with(out, set, &[])
+}
+
+fn sweep_with(out: &Path, set: &str, extra: &[&str]) -> std::process::Output {
     Command::new(bin("pacc"))
         .arg("sweep")
         .arg(workspace().join("deploy/scenarios/stand.toml"))
         .arg("--out")
         .arg(out)
         .args(["--duration-s", "2", "--set", set])
+        .args(extra)
         .output()
         .expect("pacc sweep")
 }
@@ -112,4 +118,30 @@ fn a_sweep_with_a_key_the_scenario_does_not_have_fails_before_any_run() {
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("no_such_gain"), "{stderr}");
     assert!(!out.join("run-00").exists(), "a run started");
+}
+
+#[test]
+fn runs_side_by_side_give_the_numbers_of_runs_one_after_the_other() {
+    let set = "controller.stand_kp_nm_per_rad=80.0,5.0,20.0";
+    let robots = |out: &Path| -> Vec<(Value, Value)> {
+        read_json(&out.join("sweep.json"))
+            .as_array()
+            .expect("runs")
+            .iter()
+            .map(|r| (r["settings"].clone(), r["robots"].clone()))
+            .collect()
+    };
+    let one = out_dir("sweep-jobs-1");
+    let o = sweep(&one, set);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let three = out_dir("sweep-jobs-3");
+    let o = sweep_with(&three, set, &["--jobs", "3"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b) = (robots(&one), robots(&three));
+    assert_eq!(a.len(), 3);
+    // The weak stand falls: the comparison covers fall times and places, not only "no fall".
+    assert!(a[1].1[0]["fell_at_s"].is_f64(), "{:?}", a[1]);
+    assert_eq!(a, b);
+    let o = sweep_with(&out_dir("sweep-jobs-0"), set, &["--jobs", "0"]);
+    assert_eq!(o.status.code(), Some(2), "--jobs 0 accepted");
 }
