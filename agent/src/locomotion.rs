@@ -6,6 +6,7 @@ use crate::estimator::Estimate;
 use crate::footholds::{self, FootholdInput};
 use crate::gait::{Gait, LegPhase};
 use crate::geometry::{rot_z, GRAVITY_M_S2};
+use crate::legdyn::LegDynamics;
 use crate::lowlevel::{clip, stance_torques, swing_torques};
 use crate::model::BodyModel;
 use crate::mpc::{BaseState, Disturbance, MpcInput, MpcModel, MpcPlan, MpcStatus};
@@ -54,6 +55,8 @@ pub struct Locomotion {
     /// Per leg: where the swing foot stumbled on the face of a step this swing, until it has
     /// risen clear of it.
     stumble: [Option<Vector3<f64>>; 4],
+    /// The legs' dynamics for the swing feed-forward (`swing_inverse_dynamics`).
+    leg_dynamics: Option<LegDynamics>,
 }
 
 /// A foot still in the air at its scheduled touch-down searches downwards at this speed…
@@ -104,7 +107,15 @@ impl Locomotion {
             touched: [true; 4],
             swing_target: [Vector3::zeros(); 4],
             stumble: [None; 4],
+            leg_dynamics: None,
         }
+    }
+
+    /// The legs' rigid-body dynamics, used for the swing feed-forward when the settings ask
+    /// for it (`low_level.swing_inverse_dynamics`).
+    pub fn with_leg_dynamics(mut self, dynamics: LegDynamics) -> Self {
+        self.leg_dynamics = Some(dynamics);
+        self
     }
 
     /// Eq. (2): Δp_a, the support-polygon correction for the force at the hook, in the
@@ -301,6 +312,42 @@ impl Locomotion {
             &self.settings.low_level,
             self.model.leg_swing_mass_kg,
         )
+    }
+
+    /// The swing feed-forward M q̈ + C q̇ of `leg` on its spline towards `target` at `progress`
+    /// (None unless `swing_inverse_dynamics` is set). The spline's acceleration comes from
+    /// central differences of its velocity; the trunk is taken as fixed (its own acceleration
+    /// and rotation are left to the PD).
+    fn swing_feed_forward(
+        &self,
+        est: &Estimate,
+        leg: usize,
+        target: &Vector3<f64>,
+        height: f64,
+        progress: f64,
+    ) -> Option<Vector3<f64>> {
+        let dynamics = self
+            .leg_dynamics
+            .as_ref()
+            .filter(|_| self.settings.low_level.swing_inverse_dynamics)?;
+        let duration = self.gait.swing_s();
+        let vel = |s: f64| {
+            let (_, v) = swing_point(
+                self.lift_off[leg],
+                *target,
+                height,
+                self.settings.swing_xy_delay,
+                s,
+                duration,
+            );
+            v
+        };
+        let (a, b) = ((progress - 1e-3).max(0.0), (progress + 1e-3).min(1.0));
+        if b <= a {
+            return None;
+        }
+        let acc_b = est.rot.transpose() * (vel(b) - vel(a)) / ((b - a) * duration);
+        dynamics.feed_forward(leg, est.q[leg], est.dq[leg], &est.jac[leg], &acc_b)
     }
 
     /// Records the feet's ground contacts of this tick and refreshes the plane.
@@ -588,7 +635,9 @@ impl Locomotion {
                         }
                         (None, None) => (p_nom, v_nom),
                     };
-                    self.swing_leg(est, leg, &p, &v)
+                    let nominal = self.early_touch[leg].is_none() && self.stumble[leg].is_none();
+                    let ff = self.swing_feed_forward(est, leg, &target, height, progress);
+                    self.swing_leg(est, leg, &p, &v) + ff.filter(|_| nominal).unwrap_or_default()
                 }
             };
             tau[3 * leg..3 * leg + 3].copy_from_slice(torque.as_slice());
@@ -748,6 +797,51 @@ mod tests {
         assert_eq!(height([2, 3], 0.08, fl).0, settings.swing_height_m);
         // A step far higher than the hip allows still lifts the foot the minimum.
         assert_eq!(height([2, 3], 0.3, rl).0, MIN_SWING_HEIGHT_M);
+    }
+
+    /// The swing feed-forward acts only when the settings ask for it and the dynamics are given;
+    /// it is M q̈ + C q̇ for the spline's acceleration (early in the rise the foot accelerates
+    /// upwards, so the torques are not zero).
+    #[test]
+    fn swing_feed_forward_follows_the_setting_and_the_spline_acceleration() {
+        let robot = RobotDescription::aliengo();
+        let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
+        let est = standing_estimate(&robot, &model, 0.0);
+        let leg = 2;
+        let target = est.feet_w[leg] + Vector3::new(0.1, 0.0, 0.0);
+        let with = |on: bool, dynamics: bool| {
+            let mut settings = WalkSettings::default();
+            settings.low_level.swing_inverse_dynamics = on;
+            let mut loco = Locomotion::new(model.clone(), settings, true);
+            if dynamics {
+                loco = loco.with_leg_dynamics(LegDynamics::new(&robot));
+            }
+            loco.lift_off[leg] = est.feet_w[leg];
+            loco
+        };
+        assert!(with(false, true)
+            .swing_feed_forward(&est, leg, &target, 0.07, 0.1)
+            .is_none());
+        assert!(with(true, false)
+            .swing_feed_forward(&est, leg, &target, 0.07, 0.1)
+            .is_none());
+        let loco = with(true, true);
+        let rising = loco
+            .swing_feed_forward(&est, leg, &target, 0.07, 0.1)
+            .unwrap();
+        assert!(rising.norm() > 0.05, "{rising}");
+        // The same from the spline by hand: a = dv/ds / T at progress 0.1, q̇ = 0.
+        let t = loco.gait.swing_s();
+        let v = |s: f64| swing_point(est.feet_w[leg], target, 0.07, 0.0, s, t).1;
+        let acc_b = est.rot.transpose() * (v(0.101) - v(0.099)) / (0.002 * t);
+        let dynamics = LegDynamics::new(&robot);
+        let by_hand = dynamics
+            .feed_forward(leg, est.q[leg], est.dq[leg], &est.jac[leg], &acc_b)
+            .unwrap();
+        assert!(
+            (rising - by_hand).norm() < 1e-6 * by_hand.norm(),
+            "{rising} {by_hand}"
+        );
     }
 
     /// The stumble test: a touch above the lift-off, held back from and below the path, is a step

@@ -15,6 +15,7 @@ use crate::cmd_vel::WindowStore;
 use crate::estimator::{estimate, Estimate};
 use crate::guidance::Guidance;
 use crate::kinematics::LegKinematics;
+use crate::legdyn::LegDynamics;
 use crate::locomotion::Locomotion;
 use crate::model::BodyModel;
 use crate::mpc::{MpcInput, MpcPlan, MpcStatus};
@@ -117,11 +118,10 @@ impl Agent {
         let controller = match c.kind {
             ControllerKind::Stand => Controller::Stand(stand),
             ControllerKind::Walk => Controller::Walk(
-                Box::new(Locomotion::new(
-                    model.clone(),
-                    c.walk.clone(),
-                    c.mpc == MpcKind::Pacc,
-                )),
+                Box::new(
+                    Locomotion::new(model.clone(), c.walk.clone(), c.mpc == MpcKind::Pacc)
+                        .with_leg_dynamics(LegDynamics::new(&scenario.robot)),
+                ),
                 stand,
             ),
         };

@@ -171,6 +171,10 @@ pub struct LowLevelGains {
     pub kd_swing_n_s_per_m: f64,
     /// Torques are clipped to this fraction of the actuator limits.
     pub torque_fraction: f64,
+    /// Feed the swing spline's acceleration forward through the leg's rigid-body dynamics
+    /// (M q̈ + C q̇, trunk taken as fixed) on top of the PD. Off by default: it halves the feet's
+    /// lateral landing error but did worse on the stairs (RESULTS.md).
+    pub swing_inverse_dynamics: bool,
 }
 
 impl Default for LowLevelGains {
@@ -179,6 +183,7 @@ impl Default for LowLevelGains {
             kp_swing_n_per_m: 500.0,
             kd_swing_n_s_per_m: 10.0,
             torque_fraction: 0.9,
+            swing_inverse_dynamics: false,
         }
     }
 }
