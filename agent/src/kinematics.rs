@@ -6,7 +6,7 @@
 
 use crate::geometry::{rot_x, rot_y};
 use nalgebra::{Matrix3, Vector3};
-use pacc_protocol::robot::{leg_sign_y, RobotDescription};
+use pacc_protocol::robot::{leg_sign_x, leg_sign_y, LinkInertia, RobotDescription};
 
 /// Kinematic model of the four legs.
 #[derive(Debug, Clone)]
@@ -47,6 +47,31 @@ impl LegKinematics {
         let knee = thigh_origin + rx * ry1 * Vector3::new(0.0, 0.0, -self.thigh);
         let foot = knee + rx * ry1 * rot_y(q[2]) * Vector3::new(0.0, 0.0, -self.calf);
         [hip, thigh_origin, knee, foot]
+    }
+
+    /// Centres of mass of `leg`'s hip, thigh and calf links (`links`, given for a left front leg
+    /// and mirrored here as the simulator's bodies place them) in the trunk frame, with the
+    /// links' rotations R_x(q₀), R_x(q₀) R_y(q₁), R_x(q₀) R_y(q₁) R_y(q₂).
+    pub fn link_coms(
+        &self,
+        leg: usize,
+        q: [f64; 3],
+        links: [&LinkInertia; 3],
+    ) -> ([Vector3<f64>; 3], [Matrix3<f64>; 3]) {
+        let (sx, sy) = (leg_sign_x(leg), leg_sign_y(leg));
+        let [hip, thigh_origin, knee, _] = self.joint_positions(leg, q);
+        let rx = rot_x(q[0]);
+        let r1 = rx * rot_y(q[1]);
+        let r2 = r1 * rot_y(q[2]);
+        let [h, t, c] = links.map(|l| l.com_m);
+        (
+            [
+                hip + rx * Vector3::new(sx * h[0], sy * h[1], h[2]),
+                thigh_origin + r1 * Vector3::new(t[0], sy * t[1], t[2]),
+                knee + r2 * Vector3::from(c),
+            ],
+            [rx, r1, r2],
+        )
     }
 
     /// Foot positions and Jacobians of all four legs for joint angles `q` (per leg).

@@ -6,10 +6,9 @@
 //! both derivatives by central differences (M is smooth and 3×3, so this is cheap and exact to
 //! ≈ 1e-8).
 
-use crate::geometry::{rot_x, rot_y};
 use crate::kinematics::LegKinematics;
 use nalgebra::{Matrix3, Vector3};
-use pacc_protocol::robot::{leg_sign_x, leg_sign_y, LinkInertia, RobotDescription};
+use pacc_protocol::robot::{LinkInertia, RobotDescription};
 
 /// The dynamics model of the four legs.
 #[derive(Debug, Clone)]
@@ -34,19 +33,10 @@ impl LegDynamics {
 
     /// Joint-space mass matrix of `leg` at `q` (trunk fixed).
     pub fn mass_matrix(&self, leg: usize, q: [f64; 3]) -> Matrix3<f64> {
-        let (sx, sy) = (leg_sign_x(leg), leg_sign_y(leg));
         let [hip, thigh_origin, knee, _] = self.kin.joint_positions(leg, q);
-        let rx = rot_x(q[0]);
-        let r1 = rx * rot_y(q[1]);
-        let r2 = r1 * rot_y(q[2]);
-        let (ex, ey) = (Vector3::x(), rx * Vector3::y());
-        let [h, t, c] = [&self.links[0], &self.links[1], &self.links[2]];
-        let coms = [
-            hip + rx * Vector3::new(sx * h.com_m[0], sy * h.com_m[1], h.com_m[2]),
-            thigh_origin + r1 * Vector3::new(t.com_m[0], sy * t.com_m[1], t.com_m[2]),
-            knee + r2 * Vector3::from(c.com_m),
-        ];
-        let rots = [rx, r1, r2];
+        let [h, t, c] = &self.links;
+        let (coms, rots) = self.kin.link_coms(leg, q, [h, t, c]);
+        let (ex, ey) = (Vector3::x(), rots[0] * Vector3::y());
         // Joint origins and axes; link i moves with joints 0..=i.
         let origins = [hip, thigh_origin, knee];
         let axes = [ex, ey, ey];
@@ -108,6 +98,7 @@ impl LegDynamics {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::{rot_x, rot_y};
 
     fn model() -> (RobotDescription, LegDynamics) {
         let r = RobotDescription::aliengo();

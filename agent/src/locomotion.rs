@@ -635,9 +635,11 @@ impl Locomotion {
                         }
                         (None, None) => (p_nom, v_nom),
                     };
-                    let nominal = self.early_touch[leg].is_none() && self.stumble[leg].is_none();
-                    let ff = self.swing_feed_forward(est, leg, &target, height, progress);
-                    self.swing_leg(est, leg, &p, &v) + ff.filter(|_| nominal).unwrap_or_default()
+                    // Only on the spline: a held or backing-off foot has no spline acceleration.
+                    let ff = (self.early_touch[leg].is_none() && self.stumble[leg].is_none())
+                        .then(|| self.swing_feed_forward(est, leg, &target, height, progress))
+                        .flatten();
+                    self.swing_leg(est, leg, &p, &v) + ff.unwrap_or_default()
                 }
             };
             tau[3 * leg..3 * leg + 3].copy_from_slice(torque.as_slice());

@@ -1,11 +1,10 @@
 //! The single-rigid-body model of the robot the MPC and the estimator use: total mass, the
 //! whole-body CoM offset from the trunk origin, and the inertia (from the robot description).
 
-use crate::geometry::{rot_x, rot_y};
 use crate::kinematics::LegKinematics;
 use nalgebra::{Matrix3, Vector3};
 use pacc_protocol::controller::SupportModel;
-use pacc_protocol::robot::{leg_sign_x, leg_sign_y, ArmDescription, RobotDescription};
+use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
 
 /// Rigid-body numbers of one robot with its arm.
@@ -50,20 +49,15 @@ impl BodyModel {
         let mut m = robot.trunk.mass_kg;
         let mut mc = Vector3::from(robot.trunk.com_m) * robot.trunk.mass_kg;
         let q = robot.home_q_rad;
-        let (rx, ry1, ry2) = (rot_x(q[0]), rot_y(q[1]), rot_y(q[2]));
         for leg in 0..4 {
-            let (sx, sy) = (leg_sign_x(leg), leg_sign_y(leg));
-            let [hip, thigh_origin, knee, foot] = kin.joint_positions(leg, q);
-            let [h, t, c] = [robot.hip.com_m, robot.thigh.com_m, robot.calf.com_m];
-            let hip_com = hip + rx * Vector3::new(sx * h[0], sy * h[1], h[2]);
+            let [_, thigh_origin, knee, foot] = kin.joint_positions(leg, q);
+            let ([hip_com, link_thigh, link_calf], _) =
+                kin.link_coms(leg, q, [&robot.hip, &robot.thigh, &robot.calf]);
             let (thigh_com, calf_com) = match support {
                 // Thigh and calf centres approximated halfway along each segment.
                 SupportModel::Legacy => ((thigh_origin + knee) * 0.5, (knee + foot) * 0.5),
                 // Each link's own CoM, as the simulator's bodies place it.
-                SupportModel::Centred => (
-                    thigh_origin + rx * ry1 * Vector3::new(t[0], sy * t[1], t[2]),
-                    knee + rx * ry1 * ry2 * Vector3::from(c),
-                ),
+                SupportModel::Centred => (link_thigh, link_calf),
             };
             m += robot.hip.mass_kg + robot.thigh.mass_kg + robot.calf.mass_kg;
             mc += hip_com * robot.hip.mass_kg

@@ -134,13 +134,17 @@ fn default_world(name: &str) -> String {
                 '_'
             }
         })
-        .take(40)
+        .take(36)
         .collect();
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.subsec_nanos())
         .unwrap_or(0);
-    format!("{clean}-{}-{nanos}", std::process::id())
+    // Runs side by side in one process (`pacc sweep --jobs`) get distinct names even if they
+    // start within the same nanosecond.
+    static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let run = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("{clean}-{}-{nanos}-{run}", std::process::id())
 }
 
 fn find_bin(dir: &Path, name: &str) -> Result<PathBuf> {
