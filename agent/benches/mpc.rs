@@ -9,6 +9,7 @@
 //!
 //! Then, on the recorded instances, one line per result:
 //! - (a) the tuned solver, one cached solver per contact pattern (cache warmed once);
+//! - (a') the same with the joint torque rows of the stance feet (`mpc.torque_limits`);
 //! - (b) the tuned formulation with a new solver each solve;
 //! - (c) the naive formulation (`mpc::naive`) with clarabel's default settings (verbose off);
 //! - (c') the naive formulation with the tuned clarabel settings, to separate formulation from settings;
@@ -360,7 +361,7 @@ fn main() {
     let (mut ns, mut ms): (Vec<f64>, Vec<f64>) = inputs
         .iter()
         .map(|i| {
-            let l = Layout::new(&i.contacts, i.stance_now, s_mpc.zmp_enabled);
+            let l = Layout::new(&i.contacts, i.stance_now, &s_mpc);
             (l.n_vars as f64, (l.n_eq + l.n_ineq) as f64)
         })
         .unzip();
@@ -422,6 +423,38 @@ fn main() {
     }
     assert_eq!(cached.builds, builds, "the warmed cache rebuilt a solver");
 
+    // (a') the same with the joint torque rows (`torque_limits`), cache warmed once.
+    let with_torques = MpcSettings {
+        torque_limits: true,
+        ..s_mpc.clone()
+    };
+    let torque_rows: Vec<f64> = sorted(
+        &inputs
+            .iter()
+            .map(|i| {
+                let l = Layout::new(&i.contacts, i.stance_now, &with_torques);
+                (l.n_eq + l.n_ineq) as f64
+            })
+            .collect::<Vec<_>>(),
+    );
+    let mut cached_t = Mpc::new(mm.clone(), with_torques);
+    for inp in inputs {
+        cached_t.solve(inp);
+    }
+    let mut at = Run::new();
+    for pass in 0..CACHED_PASSES {
+        for inp in inputs {
+            let t = Instant::now();
+            let p = cached_t.solve(inp);
+            at.times_s.push(t.elapsed().as_secs_f64());
+            at.iterations.push(p.iterations as f64);
+            if pass == 0 {
+                at.forces.push(p.forces[0]);
+            }
+            at.statuses.push(p.status);
+        }
+    }
+
     // (b) the tuned formulation, a new solver each solve.
     let mut b = Run::new();
     for inp in inputs {
@@ -457,6 +490,11 @@ fn main() {
     println!(
         "{} (cache warmed once: {builds} solvers, {CACHED_PASSES} timed passes)",
         a.line("(a)  tuned, cached solver per pattern (agent)", Some(&d))
+    );
+    println!(
+        "{} (m median {:.0} with the torque rows)",
+        at.line("(a') tuned, cached, joint torque rows", Some(&d)),
+        quantile(&torque_rows, 0.5)
     );
     println!("{}", b.line("(b)  tuned, new solver each solve", Some(&d)));
     println!("{}", c.line("(c)  naive, clarabel defaults", Some(&d)));

@@ -206,6 +206,10 @@ impl Locomotion {
             mass_kg: self.model.mass_kg,
             inertia_b: self.model.inertia_b,
             mu: self.model.mu,
+            torque_limit_nm: self
+                .model
+                .torque_limit_nm
+                .map(|l| l * self.settings.low_level.torque_fraction),
         }
     }
 
@@ -498,6 +502,9 @@ impl Locomotion {
             lin_yaw,
             zmp_height_m: (est.com.z - ground).max(0.1),
             disturbance: self.disturbance(est, arm, ground),
+            torque_map: std::array::from_fn(|leg| {
+                stance_now[leg].then(|| est.jac[leg].transpose() * est.rot.transpose())
+            }),
         }
     }
 

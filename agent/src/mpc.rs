@@ -69,6 +69,9 @@ pub struct MpcModel {
     pub inertia_b: Matrix3<f64>,
     /// Friction coefficient μ.
     pub mu: f64,
+    /// Joint torque limits (hip, thigh, calf) the stance forces must respect, already scaled by
+    /// the low-level torque fraction (used when `torque_limits` is set).
+    pub torque_limit_nm: [f64; 3],
 }
 
 /// The arm disturbance model of the PACC MPC, eq. (11)–(14), (15): all zero for the plain MPC.
@@ -118,6 +121,9 @@ pub struct MpcInput {
     pub zmp_height_m: f64,
     /// The arm's disturbance model (zero in the plain MPC).
     pub disturbance: Disturbance,
+    /// Per foot on the ground now: T = Jᵀ Rᵀ at the current leg configuration, so that the
+    /// stance torques are τ = −T f for the world-frame GRF f (None: not constrained).
+    pub torque_map: [Option<Matrix3<f64>>; 4],
 }
 
 /// Solver outcome (not an error: the agent chooses the fallback).

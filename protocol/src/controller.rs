@@ -132,6 +132,9 @@ pub struct MpcSettings {
     pub w_slack_quadratic: f64,
     /// Largest normal force per foot, as a fraction of m·g.
     pub f_max_fraction_of_weight: f64,
+    /// Keep the forces of the feet on the ground now within the joint torque limits
+    /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
+    pub torque_limits: bool,
     /// Solver tolerances (gap and feasibility).
     pub tolerance: f64,
     /// Solver iteration cap.
@@ -155,6 +158,7 @@ impl Default for MpcSettings {
             w_slack_linear: 100.0,
             w_slack_quadratic: 1.0,
             f_max_fraction_of_weight: 1.0,
+            torque_limits: false,
             tolerance: 1e-6,
             max_iterations: 60,
         }

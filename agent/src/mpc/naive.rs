@@ -1,6 +1,7 @@
 //! The NAIVE formulation of the same MPC problem, for comparison with the tuned one of
 //! [`super::problem`] (benchmark `agent/benches/mpc.rs`, dump `pacc-qp-dump --naive`). Not
-//! used by the agent.
+//! used by the agent. It has no joint torque rows: compare it with `torque_limits` off (the
+//! default).
 //!
 //! Built from the same [`MpcInput`], with the same SRBD linearization, constraints and weights,
 //! but with nothing eliminated and ONE sparsity pattern for every contact mode:

@@ -49,11 +49,14 @@ pub struct Layout {
     pub n_eq: usize,
     /// Number of inequality rows.
     pub n_ineq: usize,
+    /// Whether the forces of the feet on the ground now carry joint torque rows.
+    pub torque_limits: bool,
 }
 
 impl Layout {
     /// The layout of a contact plan.
-    pub fn new(contacts: &[[bool; 4]], stance_now: [bool; 4], zmp_enabled: bool) -> Self {
+    pub fn new(contacts: &[[bool; 4]], stance_now: [bool; 4], settings: &MpcSettings) -> Self {
+        let zmp_enabled = settings.zmp_enabled;
         let n_y = contacts.len();
         let mut n = 0;
         let mut force_var = Vec::with_capacity(n_y);
@@ -105,6 +108,9 @@ impl Layout {
         }
         // Foothold box: |ℓ − ℓ_ref| ≤ bound in x and y.
         n_ineq += 4 * landings.len();
+        if settings.torque_limits {
+            n_ineq += 6 * torque_limited_stages(contacts, stance_now).count();
+        }
         Self {
             n_y,
             contacts: contacts.to_vec(),
@@ -117,6 +123,7 @@ impl Layout {
             n_vars: n,
             n_eq: 12 * n_y,
             n_ineq,
+            torque_limits: settings.torque_limits,
         }
     }
 
@@ -131,6 +138,23 @@ impl Layout {
         k.extend(contacts.iter().map(bits));
         k
     }
+}
+
+/// The (stage, leg) pairs whose forces are torque-limited: each foot on the ground now, from
+/// stage 0 until it lifts (its configuration is known; a foot that lands later is not).
+pub fn torque_limited_stages(
+    contacts: &[[bool; 4]],
+    stance_now: [bool; 4],
+) -> impl Iterator<Item = (usize, usize)> + '_ {
+    (0..4)
+        .filter(move |&leg| stance_now[leg])
+        .flat_map(move |leg| {
+            contacts
+                .iter()
+                .take_while(move |c| c[leg])
+                .enumerate()
+                .map(move |(k, _)| (k, leg))
+        })
 }
 
 /// Assembled QP data in triplet form (A) and dense vectors, reused between solves.
@@ -431,6 +455,22 @@ pub fn assemble(
             a.push((row, l.var + axis, -1.0));
             b[row] = -refv + s.foothold_max_deviation_m;
             row += 1;
+        }
+    }
+    // ---- Joint torque limits of the feet on the ground now: |T f| ≤ τ_max ----
+    if layout.torque_limits {
+        for (k, leg) in torque_limited_stages(&layout.contacts, layout.stance_now) {
+            let fv = layout.force_var[k][leg].expect("stance force");
+            let t = input.torque_map[leg].unwrap_or_else(Matrix3::zeros);
+            for (j, lim) in model.torque_limit_nm.iter().enumerate() {
+                for sign in [1.0, -1.0] {
+                    for c in 0..3 {
+                        a.push((row, fv + c, sign * t[(j, c)]));
+                    }
+                    b[row] = *lim;
+                    row += 1;
+                }
+            }
         }
     }
     debug_assert_eq!(row, layout.n_eq + layout.n_ineq);

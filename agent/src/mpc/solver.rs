@@ -112,7 +112,7 @@ impl Mpc {
 
     /// Assembles the QP of `input` without solving it (for dumps and benchmarks).
     pub fn assemble(&mut self, input: &MpcInput) -> (Layout, QpData) {
-        let layout = Layout::new(&input.contacts, input.stance_now, self.settings.zmp_enabled);
+        let layout = Layout::new(&input.contacts, input.stance_now, &self.settings);
         let mut data = QpData::default();
         assemble(&layout, input, &self.model, &self.settings, &mut data);
         (layout, data)
@@ -126,7 +126,7 @@ impl Mpc {
             if self.cache.len() >= MAX_CACHED_PATTERNS {
                 self.cache.clear();
             }
-            let layout = Layout::new(&input.contacts, input.stance_now, self.settings.zmp_enabled);
+            let layout = Layout::new(&input.contacts, input.stance_now, &self.settings);
             assemble(&layout, input, &self.model, &self.settings, &mut self.data);
             let m = layout.n_eq + layout.n_ineq;
             let (a, a_map) = triplets_to_csc(m, layout.n_vars, &self.data.a);
@@ -236,5 +236,63 @@ fn failed_plan(input: &MpcInput, start: Instant) -> MpcPlan {
         zmp_slack: vec![0.0; n],
         iterations: 0,
         solve_time_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::locomotion::{Locomotion, WalkSettings};
+    use crate::model::BodyModel;
+    use crate::mpc::naive::standing_estimate;
+    use crate::mpc::problem::torque_limited_stages;
+    use pacc_protocol::robot::{ArmDescription, RobotDescription};
+    use pacc_protocol::scenario::ArmMount;
+
+    /// The largest |τ_j| of the torque-limited forces of `plan` (τ = −T f).
+    fn largest_torque(input: &MpcInput, plan: &MpcPlan) -> f64 {
+        torque_limited_stages(&input.contacts, input.stance_now)
+            .map(|(k, leg)| {
+                let t = input.torque_map[leg].expect("map of a foot on the ground");
+                (t * plan.forces[k][leg]).amax()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// With `torque_limits` set, the forces of the feet on the ground respect limits that the
+    /// free plan exceeds; without it the same limits are ignored.
+    #[test]
+    fn torque_rows_keep_the_stance_forces_within_the_joint_limits() {
+        let robot = RobotDescription::aliengo();
+        let body = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
+        let settings = WalkSettings::default();
+        let mut loco = Locomotion::new(body.clone(), settings.clone(), false);
+        let cmd = [0.2, 0.0, 0.0];
+        let _ = loco.mpc_input(&standing_estimate(&robot, &body, 0.0), 0.0, cmd, None);
+        let t = 1.3;
+        let input = loco.mpc_input(&standing_estimate(&robot, &body, t), t, cmd, None);
+        assert!(input.stance_now.iter().filter(|s| **s).count() >= 3);
+        let free = Mpc::new(loco.mpc_model(), settings.mpc.clone()).solve(&input);
+        assert_eq!(free.status, MpcStatus::Solved);
+        let worst = largest_torque(&input, &free);
+        assert!(worst > 1.0, "{worst} N·m");
+        let limit = 0.8 * worst;
+        let model = MpcModel {
+            torque_limit_nm: [limit; 3],
+            ..loco.mpc_model()
+        };
+        let ignored = Mpc::new(model.clone(), settings.mpc.clone()).solve(&input);
+        assert!((largest_torque(&input, &ignored) - worst).abs() < 1e-6);
+        let limited = MpcSettings {
+            torque_limits: true,
+            ..settings.mpc.clone()
+        };
+        let plan = Mpc::new(model, limited).solve(&input);
+        assert_eq!(plan.status, MpcStatus::Solved);
+        let got = largest_torque(&input, &plan);
+        assert!(got <= limit + 1e-3, "{got} > {limit} N·m");
+        // The body is still carried: the first stage's forces hold its weight up.
+        let fz: f64 = plan.forces[0].iter().map(|f| f.z).sum();
+        assert!(fz > 0.8 * body.mass_kg * 9.81, "{fz} N");
     }
 }
