@@ -212,29 +212,34 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     std::fs::create_dir_all(args.out.join("logs"))
         .with_context(|| format!("creating {}", args.out.display()))?;
 
-    // Side by side (`pacc sweep --jobs`): no other run may take the port between its pick and
-    // this peer listening on it.
+    // Side by side (`pacc sweep --jobs`): no other run of this process may take the port between
+    // its pick and this peer listening on it (another process's connection still can: the pick
+    // is retried).
     let pick = PORT_PICK.lock().unwrap_or_else(|e| e.into_inner());
-    let (own, child_net) = match &args.launch.zenoh_config {
+    let (session, child_net) = match &args.launch.zenoh_config {
         Some(file) => {
             let z = ZenohArgs {
                 zenoh_config: Some(std::fs::canonicalize(file)?),
                 ..Default::default()
             };
-            (z.clone(), z)
+            (z.open()?, z)
         }
         None => {
-            let port = match args.port {
-                Some(p) => p,
-                None => crate::net::free_loopback_port()?,
+            let listen_on = |port: u16| ZenohArgs {
+                mode: Some("peer".into()),
+                listen: vec![format!("tcp/127.0.0.1:{port}")],
+                no_multicast: true,
+                ..Default::default()
+            };
+            let (port, session) = match args.port {
+                Some(p) => (p, listen_on(p).open()?),
+                // Another process may take a picked port first: pick again.
+                None => crate::net::open_on_a_free_port(crate::net::free_loopback_port, |p| {
+                    listen_on(p).open()
+                })?,
             };
             (
-                ZenohArgs {
-                    mode: Some("peer".into()),
-                    listen: vec![format!("tcp/127.0.0.1:{port}")],
-                    no_multicast: true,
-                    ..Default::default()
-                },
+                session,
                 ZenohArgs {
                     mode: Some("peer".into()),
                     connect: vec![format!("tcp/127.0.0.1:{port}")],
@@ -245,7 +250,6 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             )
         }
     };
-    let session = own.open()?;
     drop(pick);
     let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let (tx, rx) = mpsc::channel::<Record>();

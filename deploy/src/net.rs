@@ -92,6 +92,36 @@ pub fn free_loopback_port() -> Result<u16> {
     Ok(l.local_addr()?.port())
 }
 
+/// How many loopback ports the launcher tries: a port picked free can be taken as the source
+/// port of another process's outgoing connection before the launcher listens on it (seen with
+/// `pacc sweep --jobs 2`: "Address already in use").
+pub const PORT_ATTEMPTS: usize = 5;
+
+/// Calls `open` on ports from `pick` until one opens, at most [`PORT_ATTEMPTS`] times; returns
+/// the port and what `open` made of it, or the last error.
+pub fn open_on_a_free_port<T>(
+    mut pick: impl FnMut() -> Result<u16>,
+    mut open: impl FnMut(u16) -> Result<T>,
+) -> Result<(u16, T)> {
+    let mut last = None;
+    for attempt in 1..=PORT_ATTEMPTS {
+        let port = pick()?;
+        match open(port) {
+            Ok(v) => return Ok((port, v)),
+            Err(e) => {
+                tracing::warn!(
+                    "loopback port {port} could not be opened (attempt {attempt} of {PORT_ATTEMPTS}): {e:#}"
+                );
+                last = Some(e);
+            }
+        }
+    }
+    let e = last.unwrap_or_else(|| anyhow::anyhow!("no attempt made"));
+    Err(e.context(format!(
+        "no loopback port opened in {PORT_ATTEMPTS} attempts"
+    )))
+}
+
 fn json_list(items: &[String]) -> String {
     let quoted: Vec<String> = items.iter().map(|s| format!("{s:?}")).collect();
     format!("[{}]", quoted.join(","))
@@ -100,6 +130,46 @@ fn json_list(items: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A port taken between its pick and the listen is retried on a new pick; a port that never
+    /// opens gives up after `PORT_ATTEMPTS` picks with the cause.
+    #[test]
+    fn a_port_taken_after_its_pick_is_retried_on_another() {
+        let taken = std::net::TcpListener::bind("127.0.0.1:0").expect("listener");
+        let taken_port = taken.local_addr().expect("address").port();
+        let mut picks = 0;
+        let (port, listener) = open_on_a_free_port(
+            || {
+                picks += 1;
+                if picks == 1 {
+                    Ok(taken_port)
+                } else {
+                    free_loopback_port()
+                }
+            },
+            |p| Ok(std::net::TcpListener::bind(("127.0.0.1", p))?),
+        )
+        .expect("the second pick opens");
+        assert_eq!(picks, 2);
+        assert_ne!(port, taken_port);
+        assert_eq!(listener.local_addr().expect("address").port(), port);
+
+        let mut picks = 0;
+        let err = open_on_a_free_port(
+            || {
+                picks += 1;
+                Ok(taken_port)
+            },
+            |p| Ok(std::net::TcpListener::bind(("127.0.0.1", p))?),
+        )
+        .expect_err("always taken");
+        assert_eq!(picks, PORT_ATTEMPTS);
+        let text = format!("{err:#}");
+        assert!(
+            text.contains("5 attempts") && text.contains("in use"),
+            "{text}"
+        );
+    }
 
     #[test]
     fn flags_round_trip_through_clap() {
