@@ -324,6 +324,32 @@ impl Run {
     }
 }
 
+/// The agent's cached solver with `settings`: the per-pattern cache warmed once, then
+/// `CACHED_PASSES` timed passes over `inputs` (forces kept from the first). Returns the run and
+/// the number of solvers built, which the timed passes must not change.
+fn cached_passes(mm: &MpcModel, settings: &MpcSettings, inputs: &[MpcInput]) -> (Run, u64) {
+    let mut cached = Mpc::new(mm.clone(), settings.clone());
+    for inp in inputs {
+        cached.solve(inp);
+    }
+    let builds = cached.builds;
+    let mut run = Run::new();
+    for pass in 0..CACHED_PASSES {
+        for inp in inputs {
+            let t = Instant::now();
+            let p = cached.solve(inp);
+            run.times_s.push(t.elapsed().as_secs_f64());
+            run.iterations.push(p.iterations as f64);
+            if pass == 0 {
+                run.forces.push(p.forces[0]);
+            }
+            run.statuses.push(p.status);
+        }
+    }
+    assert_eq!(cached.builds, builds, "the warmed cache rebuilt a solver");
+    (run, builds)
+}
+
 fn main() {
     let robot = RobotDescription::aliengo();
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
@@ -403,27 +429,9 @@ fn main() {
     }
 
     // (a) the agent's solver: warm the per-pattern cache once, then time passes over the instances.
-    let mut cached = Mpc::new(mm.clone(), s_mpc.clone());
-    for inp in inputs {
-        cached.solve(inp);
-    }
-    let builds = cached.builds;
-    let mut a = Run::new();
-    for pass in 0..CACHED_PASSES {
-        for inp in inputs {
-            let t = Instant::now();
-            let p = cached.solve(inp);
-            a.times_s.push(t.elapsed().as_secs_f64());
-            a.iterations.push(p.iterations as f64);
-            if pass == 0 {
-                a.forces.push(p.forces[0]);
-            }
-            a.statuses.push(p.status);
-        }
-    }
-    assert_eq!(cached.builds, builds, "the warmed cache rebuilt a solver");
+    let (a, builds) = cached_passes(&mm, &s_mpc, inputs);
 
-    // (a') the same with the joint torque rows (`torque_limits`), cache warmed once.
+    // (a') the same with the joint torque rows (`torque_limits`).
     let with_torques = MpcSettings {
         torque_limits: true,
         ..s_mpc.clone()
@@ -437,23 +445,7 @@ fn main() {
             })
             .collect::<Vec<_>>(),
     );
-    let mut cached_t = Mpc::new(mm.clone(), with_torques);
-    for inp in inputs {
-        cached_t.solve(inp);
-    }
-    let mut at = Run::new();
-    for pass in 0..CACHED_PASSES {
-        for inp in inputs {
-            let t = Instant::now();
-            let p = cached_t.solve(inp);
-            at.times_s.push(t.elapsed().as_secs_f64());
-            at.iterations.push(p.iterations as f64);
-            if pass == 0 {
-                at.forces.push(p.forces[0]);
-            }
-            at.statuses.push(p.status);
-        }
-    }
+    let (at, _) = cached_passes(&mm, &with_torques, inputs);
 
     // (b) the tuned formulation, a new solver each solve.
     let mut b = Run::new();

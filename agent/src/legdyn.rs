@@ -34,8 +34,7 @@ impl LegDynamics {
     /// Joint-space mass matrix of `leg` at `q` (trunk fixed).
     pub fn mass_matrix(&self, leg: usize, q: [f64; 3]) -> Matrix3<f64> {
         let [hip, thigh_origin, knee, _] = self.kin.joint_positions(leg, q);
-        let [h, t, c] = &self.links;
-        let (coms, rots) = self.kin.link_coms(leg, q, [h, t, c]);
+        let (coms, rots) = self.kin.link_coms(leg, q, self.links.each_ref());
         let (ex, ey) = (Vector3::x(), rots[0] * Vector3::y());
         // Joint origins and axes; link i moves with joints 0..=i.
         let origins = [hip, thigh_origin, knee];
