@@ -25,6 +25,16 @@ pub struct WalkDiag {
     pub zmp_margin_m: Option<f64>,
     /// Legs in stance by the schedule.
     pub stance: [bool; 4],
+    /// Legs in stance by the schedule whose foot is still searching for the ground (late
+    /// touch-down): the MPC plans them as swing legs.
+    pub late: [bool; 4],
+    /// Total normal force the stance legs are commanded (from the plan, before the torque clip).
+    pub normal_force_n: f64,
+    /// ZMP slack of the installed plan at its current stage (None: no plan, or the stage has no
+    /// ZMP constraint).
+    pub plan_zmp_slack_m: Option<f64>,
+    /// Joints whose commanded torque was clipped this tick (FL, FR, RL, RR × hip, thigh, calf).
+    pub clipped: [bool; 12],
 }
 
 /// The walking controller.
@@ -651,7 +661,7 @@ impl Locomotion {
             };
             tau[3 * leg..3 * leg + 3].copy_from_slice(torque.as_slice());
         }
-        clip(
+        let clipped = clip(
             &mut tau,
             self.model.torque_limit_nm,
             self.settings.low_level.torque_fraction,
@@ -678,6 +688,16 @@ impl Locomotion {
             zmp,
             zmp_margin_m: polygon_margin(&zmp, &est.feet_w, &stance),
             stance,
+            late: late.map(|l| l.is_some()),
+            normal_force_n: f_sum.z,
+            plan_zmp_slack_m: plan
+                .filter(|_| self.settings.mpc.zmp_enabled)
+                .and_then(|(tp, p)| {
+                    let j = ((t - tp) / dt).floor().max(0.0) as usize;
+                    let constrained = p.contacts.get(j)?.iter().filter(|c| **c).count() >= 3;
+                    p.zmp_slack.get(j).copied().filter(|_| constrained)
+                }),
+            clipped,
         };
         (tau, diag)
     }

@@ -33,10 +33,32 @@ pub fn swing_torques(
     j.transpose() * f
 }
 
-/// Clips each leg's torques to `fraction` of the limits.
-pub fn clip(tau: &mut [f64; 12], limits: [f64; 3], fraction: f64) {
-    for (i, t) in tau.iter_mut().enumerate() {
+/// Clips each leg's torques to `fraction` of the limits; returns which joints were clipped.
+pub fn clip(tau: &mut [f64; 12], limits: [f64; 3], fraction: f64) -> [bool; 12] {
+    std::array::from_fn(|i| {
         let l = limits[i % 3] * fraction;
-        *t = t.clamp(-l, l);
+        let clipped = tau[i].abs() > l;
+        tau[i] = tau[i].clamp(-l, l);
+        clipped
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clip_bounds_each_joint_and_reports_the_clipped_ones() {
+        let limits = [35.0, 35.0, 44.0];
+        let mut tau = [0.0; 12];
+        tau[0] = 40.0; // hip over 0.9 · 35 = 31.5
+        tau[2] = -39.0; // knee within 0.9 · 44 = 39.6
+        tau[5] = -41.0; // knee over
+        tau[7] = 31.5; // thigh exactly at the bound: not clipped
+        let clipped = clip(&mut tau, limits, 0.9);
+        assert!((tau[0] - 31.5).abs() < 1e-12 && tau[2] == -39.0);
+        assert!((tau[5] + 39.6).abs() < 1e-12 && tau[7] == 31.5);
+        let which: Vec<usize> = (0..12).filter(|&i| clipped[i]).collect();
+        assert_eq!(which, vec![0, 5]);
     }
 }

@@ -130,6 +130,7 @@ fn merge(acc: &mut AgentStats, s: &AgentStats) {
     acc.mpc_failures += s.mpc_failures;
     acc.zmp_margins_m.extend_from_slice(&s.zmp_margins_m);
     acc.stand_fallback_ticks += s.stand_fallback_ticks;
+    acc.clipped_joint_ticks += s.clipped_joint_ticks;
 }
 
 /// What happened to the link with the sim-server, as the control loop sees it.
@@ -491,6 +492,7 @@ fn main() -> Result<()> {
         mpc_failures: st.mpc_failures,
         mpc_solves: solve.len() as u64,
         stand_fallback_ticks: st.stand_fallback_ticks,
+        clipped_joint_ticks: st.clipped_joint_ticks,
         zmp_margin_min_m: margins.first().copied(),
         zmp_margin_p5_m: (!margins.is_empty())
             .then(|| margins[((margins.len() - 1) as f64 * 0.05).round() as usize]),

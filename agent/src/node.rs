@@ -16,7 +16,7 @@ use crate::estimator::{estimate, Estimate};
 use crate::guidance::Guidance;
 use crate::kinematics::LegKinematics;
 use crate::legdyn::LegDynamics;
-use crate::locomotion::Locomotion;
+use crate::locomotion::{Locomotion, WalkDiag};
 use crate::model::BodyModel;
 use crate::mpc::{MpcInput, MpcPlan, MpcStatus};
 use crate::stand::StandController;
@@ -61,6 +61,8 @@ pub struct AgentStats {
     pub zmp_margins_m: Vec<f64>,
     /// Ticks spent in the stand fallback (no usable MPC plan).
     pub stand_fallback_ticks: u64,
+    /// Joint-ticks with the commanded torque clipped at the limit (summed over the 12 joints).
+    pub clipped_joint_ticks: u64,
 }
 
 enum Controller {
@@ -229,7 +231,7 @@ impl Agent {
             }
         };
         let mut mpc_request = None;
-        let mut zmp = (None, None, [true; 4]);
+        let mut walk_diag: Option<WalkDiag> = None;
         let (tau, name) = match &mut self.controller {
             Controller::Stand(s) => (s.torques(frame), "stand"),
             Controller::Walk(l, stand) => {
@@ -252,11 +254,9 @@ impl Agent {
                     if let Some(m) = diag.zmp_margin_m {
                         self.stats.zmp_margins_m.push(m);
                     }
-                    zmp = (
-                        diag.zmp_margin_m,
-                        Some([diag.zmp.x, diag.zmp.y]),
-                        diag.stance,
-                    );
+                    let clipped = diag.clipped.iter().filter(|c| **c).count() as u64;
+                    self.stats.clipped_joint_ticks += clipped;
+                    walk_diag = Some(diag);
                     (tau, "walk")
                 }
             }
@@ -278,15 +278,21 @@ impl Agent {
                 controller: name.into(),
                 cmd_vel: cmd,
                 base_height_m: est.base_pos.z,
-                zmp_margin_m: zmp.0,
-                zmp_xy_m: zmp.1,
+                zmp_margin_m: walk_diag.as_ref().and_then(|d| d.zmp_margin_m),
+                zmp_xy_m: walk_diag.as_ref().map(|d| [d.zmp.x, d.zmp.y]),
                 arm_force_world_n: f.into(),
                 arm_moment_world_nm: m.into(),
                 arm_force_longitudinal_n: c * f.x + s * f.y,
                 arm_moment_sagittal_nm: -s * m.x + c * m.y,
                 guidance_theta_psi_rad: [theta, psi],
                 mpc_status: self.last_status.to_string(),
-                stance: zmp.2,
+                stance: walk_diag.as_ref().map_or([true; 4], |d| d.stance),
+                late_feet: walk_diag.as_ref().map_or([false; 4], |d| d.late),
+                normal_force_n: walk_diag.as_ref().map(|d| d.normal_force_n),
+                mpc_zmp_slack_m: walk_diag.as_ref().and_then(|d| d.plan_zmp_slack_m),
+                clipped_joints: walk_diag
+                    .as_ref()
+                    .map_or(0, |d| d.clipped.iter().filter(|c| **c).count() as u8),
                 feet_xy_m: est.feet_w.map(|p| [p.x, p.y]),
                 com_xy_m: [est.com.x, est.com.y],
                 yaw_rad: est.rpy.z,

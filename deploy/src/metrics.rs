@@ -60,6 +60,8 @@ pub struct RobotMetrics {
     pub mpc_solves: Option<u64>,
     /// Ticks the agent stood because no MPC plan was usable.
     pub stand_fallback_ticks: Option<u64>,
+    /// Joint-ticks with the commanded torque clipped at its limit (summed over the 12 joints).
+    pub clipped_joint_ticks: Option<u64>,
     /// Smallest ZMP margin (eq. 15 from the applied GRFs) over ticks with ≥ 3 stance feet.
     pub zmp_margin_min_m: Option<f64>,
     /// 5th percentile of that margin.
@@ -160,6 +162,7 @@ impl Metrics {
                     mpc_failures: a.map(|a| a.mpc_failures),
                     mpc_solves: a.map(|a| a.mpc_solves),
                     stand_fallback_ticks: a.map(|a| a.stand_fallback_ticks),
+                    clipped_joint_ticks: a.map(|a| a.clipped_joint_ticks),
                     zmp_margin_min_m: a.and_then(|a| a.zmp_margin_min_m),
                     zmp_margin_p5_m: a.and_then(|a| a.zmp_margin_p5_m),
                     fx_mean_n: None,

@@ -39,24 +39,28 @@ fn assert_carried(m: &Value, min_payload_height: f64) {
 
 /// Estimated vs true hook force (world frame) at the ticks both were recorded, split into the
 /// quasi-static start (t < 0.5 s, standing) and the rest (walking): (median, p95) errors in N.
+type CsvRow = std::collections::HashMap<String, String>;
+
+/// The rows of a CSV file of the run, keyed by the header's column names.
+fn read_csv(out: &Path, name: &str) -> Vec<CsvRow> {
+    let text = std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 fn force_errors(out: &Path, robot: u16) -> [(f64, f64); 2] {
-    let read = |name: &str| -> Vec<std::collections::HashMap<String, String>> {
-        let text =
-            std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let mut lines = text.lines();
-        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-        lines
-            .map(|l| {
-                header
-                    .iter()
-                    .cloned()
-                    .zip(l.split(',').map(String::from))
-                    .collect()
-            })
-            .collect()
-    };
+    let read = |name: &str| read_csv(out, name);
     let tel = read(&format!("robot-{robot}-telemetry.csv"));
-    let gt: std::collections::HashMap<String, std::collections::HashMap<String, String>> =
+    let gt: std::collections::HashMap<String, CsvRow> =
         read(&format!("robot-{robot}-ground-truth.csv"))
             .into_iter()
             .map(|r| (r["tick"].clone(), r))
@@ -112,6 +116,9 @@ fn rr_rigid_bar_on_flat_ground() {
     );
     assert_follower_reads_only_its_own_keys(&out);
     assert_recordings(&out, &[0, 1]);
+    for (id, r) in rs.iter().enumerate() {
+        assert_plan_diagnostics(&out, id as u16, r);
+    }
     for id in [0, 1] {
         let [(sm, sp), (wm, wp)] = force_errors(&out, id);
         assert!(
@@ -169,6 +176,50 @@ fn hr_rigid_bar_on_flat_ground() {
 }
 
 /// The follower's agent logs the complete list of keys it subscribes to: all must be its own.
+/// The plan diagnostics of the telemetry on flat ground: no joint torque is clipped (on the
+/// stairs they are, RESULTS.md), the commanded normal force carries the robot's weight plus the
+/// hook's pull (Σf_z + f_ext,z = m g within 5 %; measured 0.4 % and 1.7 %), and the plan needs
+/// ZMP slack on few ticks (measured 13 % of the walking ticks of either robot, slack ≤ 5.2 cm).
+fn assert_plan_diagnostics(out: &Path, id: u16, metrics: &Value) {
+    assert_eq!(f(metrics, "clipped_joint_ticks"), 0.0, "{metrics}");
+    let weight = pacc_protocol::robot::RobotDescription::default().mass_kg() * 9.81;
+    let tel = read_csv(out, &format!("robot-{id}-telemetry.csv"));
+    let num = |r: &CsvRow, k: &str| r[k].parse::<f64>().unwrap_or_else(|e| panic!("{k}: {e}"));
+    let walking: Vec<&CsvRow> = tel
+        .iter()
+        .filter(|r| num(r, "sim_time_s") >= 2.0 && !r["normal_force_n"].is_empty())
+        .collect();
+    assert!(walking.len() > 1000, "robot {id}: {} rows", walking.len());
+    let n = walking.len() as f64;
+    let carried = walking
+        .iter()
+        .map(|r| num(r, "normal_force_n") + num(r, "arm_fz_n"))
+        .sum::<f64>()
+        / n;
+    assert!(
+        (carried / weight - 1.0).abs() < 0.05,
+        "robot {id}: the stance feet carry {carried} N besides the hook, weight {weight} N"
+    );
+    let clipped: f64 = walking.iter().map(|r| num(r, "clipped_joints")).sum();
+    assert_eq!(clipped, 0.0, "robot {id}");
+    let slack: Vec<f64> = walking
+        .iter()
+        .filter(|r| !r["mpc_zmp_slack_m"].is_empty())
+        .map(|r| num(r, "mpc_zmp_slack_m"))
+        .collect();
+    assert!(
+        slack.len() as f64 > 0.5 * n,
+        "robot {id}: {} slack rows",
+        slack.len()
+    );
+    let slacked = slack.iter().filter(|s| **s > 1e-3).count() as f64;
+    assert!(
+        slacked < 0.2 * slack.len() as f64,
+        "robot {id}: ZMP slack on {slacked} of {} ticks",
+        slack.len()
+    );
+}
+
 fn assert_follower_reads_only_its_own_keys(out: &Path) {
     let keys = agent_subscriptions(out, 1);
     let line = keys.join(" ");

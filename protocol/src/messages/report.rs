@@ -39,6 +39,17 @@ pub struct Telemetry {
     pub mpc_status: String,
     /// Legs in stance by the schedule (FL, FR, RL, RR).
     pub stance: [bool; 4],
+    /// Legs in stance by the schedule whose foot is still searching for the ground after its
+    /// scheduled touch-down (late touch-down; the MPC plans them as swing legs).
+    pub late_feet: [bool; 4],
+    /// Total normal force commanded to the stance feet (from the MPC plan, before the torque
+    /// clip); None without the walking controller.
+    pub normal_force_n: Option<f64>,
+    /// ZMP slack ε of eq. (21) in the installed plan's current stage (None: no plan, or a stage
+    /// without the ZMP constraint).
+    pub mpc_zmp_slack_m: Option<f64>,
+    /// Joints whose commanded torque was clipped at the limit on this tick (of 12).
+    pub clipped_joints: u8,
     /// Foot positions (x, y) in the world (FL, FR, RL, RR).
     pub feet_xy_m: [[f64; 2]; 4],
     /// CoM (x, y) in the world.
@@ -68,6 +79,8 @@ pub struct AgentReport {
     pub mpc_solves: u64,
     /// Ticks spent in the stand fallback (no usable MPC plan).
     pub stand_fallback_ticks: u64,
+    /// Joint-ticks with the commanded torque clipped at the limit, summed over the 12 joints.
+    pub clipped_joint_ticks: u64,
     /// Smallest ZMP margin over ticks with ≥ 3 stance feet.
     pub zmp_margin_min_m: Option<f64>,
     /// 5th percentile of the ZMP margin over those ticks.
