@@ -386,8 +386,9 @@ impl Locomotion {
         delta_pa: Vector2<f64>,
         vel_z: f64,
     ) -> FootholdInput {
+        let home = self.model.home_feet_b[leg].xy();
         FootholdInput {
-            home_h: self.model.home_feet_b[leg].xy(),
+            home_h: home + Vector2::new(0.0, self.settings.stance_widening_m * home.y.signum()),
             vel_h: Vector2::new(cmd[0], cmd[1]),
             yaw_rate: cmd[2],
             duty_factor: self.gait.duty_factor,

@@ -58,6 +58,10 @@ pub struct WalkSettings {
     pub terrain_attitude_gain: f64,
     /// Trunk height above the ground to hold.
     pub body_height_m: f64,
+    /// Eq. (1)'s home footholds p_c moved outwards (away from the trunk's centreline) by this
+    /// much on each side. With the blind-stepping settings the feet land inwards of their
+    /// targets and the stance narrows (RESULTS.md); the rigid-bar circuits widen it by 5 cm.
+    pub stance_widening_m: f64,
     /// The gait starts this long after the first frame (all feet down before).
     pub gait_start_s: f64,
     /// MPC every this many control ticks (5 × 2 ms = 100 Hz).
@@ -88,6 +92,7 @@ impl Default for WalkSettings {
             terrain_following: true,
             terrain_attitude_gain: 0.5,
             body_height_m: 0.33,
+            stance_widening_m: 0.0,
             gait_start_s: 0.5,
             mpc_period_ticks: 5,
             max_accel_m_s2: 0.2,
@@ -126,6 +131,12 @@ pub struct MpcSettings {
     pub w_foothold: f64,
     /// Largest foothold deviation (x and y) from eq. (1)–(4) the MPC may choose (reachability).
     pub foothold_max_deviation_m: f64,
+    /// Largest deviation inwards, towards the trunk's centreline (None: the same as
+    /// `foothold_max_deviation_m`). The bound is on the world axis nearest to the trunk's
+    /// lateral direction at the plan's heading of that touch-down. The crawl's ZMP constraint
+    /// pulls the front feet inwards to the full bound, which narrows the stance; 0 keeps the
+    /// rigid-bar pairs up on the stairs (RESULTS.md). The naive comparison formulation ignores it.
+    pub foothold_max_inward_m: Option<f64>,
     /// Linear ZMP slack weight ρ.
     pub w_slack_linear: f64,
     /// Quadratic ZMP slack weight ρ.
@@ -155,6 +166,7 @@ impl Default for MpcSettings {
             w_force: 1e-3,
             w_foothold: 300.0,
             foothold_max_deviation_m: 0.03,
+            foothold_max_inward_m: None,
             w_slack_linear: 100.0,
             w_slack_quadratic: 1.0,
             f_max_fraction_of_weight: 1.0,

@@ -758,6 +758,20 @@ impl Scenario {
         }
         positive("controller.walk.swing_height_m", w.swing_height_m)?;
         positive("controller.walk.body_height_m", w.body_height_m)?;
+        if !(w.stance_widening_m.is_finite() && (0.0..=0.2).contains(&w.stance_widening_m)) {
+            return Err(invalid(
+                "controller.walk.stance_widening_m",
+                format!("{} (0..=0.2 m)", w.stance_widening_m),
+            ));
+        }
+        if let Some(d) = w.mpc.foothold_max_inward_m {
+            if !(d.is_finite() && d >= 0.0) {
+                return Err(invalid(
+                    "controller.walk.mpc.foothold_max_inward_m",
+                    format!("{d} (must be >= 0)"),
+                ));
+            }
+        }
         positive("controller.walk.max_accel_m_s2", w.max_accel_m_s2)?;
         positive(
             "controller.walk.max_yaw_accel_rad_s2",
@@ -969,6 +983,18 @@ start = { x_m = -1.2 }
         assert_eq!(
             field_of(&format!("{BASE}[terrain]\nkind = \"rocks\"\nstart_x_m = 1.0\nlength_m = 2.0\nmax_height_m = 0.5\n")),
             "terrain.max_height_m"
+        );
+        assert_eq!(
+            field_of(&format!(
+                "{BASE}[controller.walk]\nstance_widening_m = -0.05\n"
+            )),
+            "controller.walk.stance_widening_m"
+        );
+        assert_eq!(
+            field_of(&format!(
+                "{BASE}[controller.walk.mpc]\nfoothold_max_inward_m = -0.01\n"
+            )),
+            "controller.walk.mpc.foothold_max_inward_m"
         );
     }
 

@@ -53,6 +53,20 @@ pub struct Layout {
     pub torque_limits: bool,
 }
 
+/// The world axis (0: x, 1: y) nearest to the trunk's lateral direction at heading `yaw`, and
+/// the sign of `leg`'s outward direction along it (legs FL, FR, RL, RR; left legs are even).
+pub(crate) fn lateral_axis(yaw: f64, leg: usize) -> (usize, f64) {
+    let side = if leg.is_multiple_of(2) { 1.0 } else { -1.0 };
+    // The left of the heading is (−sin ψ, cos ψ).
+    let (s, c) = yaw.sin_cos();
+    let out = [-s * side, c * side];
+    if out[0].abs() > out[1].abs() {
+        (0, out[0].signum())
+    } else {
+        (1, out[1].signum())
+    }
+}
+
 impl Layout {
     /// The layout of a contact plan.
     pub fn new(contacts: &[[bool; 4]], stance_now: [bool; 4], settings: &MpcSettings) -> Self {
@@ -445,15 +459,26 @@ pub fn assemble(
         a.push((row, sv, -1.0));
         row += 1;
     }
-    // ---- Foothold reachability: |ℓ − ℓ_ref| ≤ bound ----
+    // ---- Foothold reachability: |ℓ − ℓ_ref| ≤ bound (inwards: ≤ the inward bound) ----
     for l in &layout.landings {
         let r = input.foot_ref[l.stage][l.leg];
+        let bound = s.foothold_max_deviation_m;
+        let (lat_axis, outward) = lateral_axis(input.lin_yaw[l.stage], l.leg);
         for (axis, refv) in [(0, r.x), (1, r.y)] {
+            // Bounds on the moves towards +axis and towards −axis.
+            let (mut up, mut down) = (bound, bound);
+            if let (Some(inward), true) = (s.foothold_max_inward_m, axis == lat_axis) {
+                if outward > 0.0 {
+                    down = inward;
+                } else {
+                    up = inward;
+                }
+            }
             a.push((row, l.var + axis, 1.0));
-            b[row] = refv + s.foothold_max_deviation_m;
+            b[row] = refv + up;
             row += 1;
             a.push((row, l.var + axis, -1.0));
-            b[row] = -refv + s.foothold_max_deviation_m;
+            b[row] = -refv + down;
             row += 1;
         }
     }
@@ -525,4 +550,23 @@ pub fn states(layout: &Layout, z: &[f64]) -> Vec<BaseState> {
         .iter()
         .map(|&v| BaseState::from_slice(&z[v..v + 12]))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lateral_axis;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    #[test]
+    fn the_outward_axis_follows_the_heading() {
+        // Heading +x: the left legs (FL, RL) point to +y, the right ones to −y.
+        assert_eq!(lateral_axis(0.0, 0), (1, 1.0));
+        assert_eq!(lateral_axis(0.0, 3), (1, -1.0));
+        // Heading −x (the return lane): mirrored.
+        assert_eq!(lateral_axis(PI, 2), (1, -1.0));
+        assert_eq!(lateral_axis(-PI, 1), (1, 1.0));
+        // Heading +y: the left is −x.
+        assert_eq!(lateral_axis(FRAC_PI_2, 0), (0, -1.0));
+        assert_eq!(lateral_axis(FRAC_PI_2, 1), (0, 1.0));
+    }
 }

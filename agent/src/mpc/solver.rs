@@ -249,6 +249,39 @@ mod tests {
     use pacc_protocol::robot::{ArmDescription, RobotDescription};
     use pacc_protocol::scenario::ArmMount;
 
+    /// An Aliengo with the PACC arm standing in its home pose, its crawl controller started at
+    /// t = 0 with a 0.2 m/s command.
+    struct Walking {
+        robot: RobotDescription,
+        body: BodyModel,
+        settings: WalkSettings,
+        loco: Locomotion,
+    }
+
+    impl Walking {
+        const CMD: [f64; 3] = [0.2, 0.0, 0.0];
+
+        fn new() -> Self {
+            let robot = RobotDescription::aliengo();
+            let body = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
+            let settings = WalkSettings::default();
+            let mut loco = Locomotion::new(body.clone(), settings.clone(), false);
+            let _ = loco.mpc_input(&standing_estimate(&robot, &body, 0.0), 0.0, Self::CMD, None);
+            Self {
+                robot,
+                body,
+                settings,
+                loco,
+            }
+        }
+
+        /// The MPC problem at controller time `t` (the robot still in its home pose).
+        fn input_at(&mut self, t: f64) -> MpcInput {
+            let est = standing_estimate(&self.robot, &self.body, t);
+            self.loco.mpc_input(&est, t, Self::CMD, None)
+        }
+    }
+
     /// The largest |τ_j| of the torque-limited forces of `plan` (τ = −T f).
     fn largest_torque(input: &MpcInput, plan: &MpcPlan) -> f64 {
         torque_limited_stages(&input.contacts, input.stance_now)
@@ -263,23 +296,19 @@ mod tests {
     /// free plan exceeds; without it the same limits are ignored.
     #[test]
     fn torque_rows_keep_the_stance_forces_within_the_joint_limits() {
-        let robot = RobotDescription::aliengo();
-        let body = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
-        let settings = WalkSettings::default();
-        let mut loco = Locomotion::new(body.clone(), settings.clone(), false);
-        let cmd = [0.2, 0.0, 0.0];
-        let _ = loco.mpc_input(&standing_estimate(&robot, &body, 0.0), 0.0, cmd, None);
+        let mut w = Walking::new();
+        let (body, settings) = (w.body.clone(), w.settings.clone());
         let t = 1.3;
-        let input = loco.mpc_input(&standing_estimate(&robot, &body, t), t, cmd, None);
+        let input = w.input_at(t);
         assert!(input.stance_now.iter().filter(|s| **s).count() >= 3);
-        let free = Mpc::new(loco.mpc_model(), settings.mpc.clone()).solve(&input);
+        let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
         assert_eq!(free.status, MpcStatus::Solved);
         let worst = largest_torque(&input, &free);
         assert!(worst > 1.0, "{worst} N·m");
         let limit = 0.8 * worst;
         let model = MpcModel {
             torque_limit_nm: [limit; 3],
-            ..loco.mpc_model()
+            ..w.loco.mpc_model()
         };
         let ignored = Mpc::new(model.clone(), settings.mpc.clone()).solve(&input);
         assert!((largest_torque(&input, &ignored) - worst).abs() < 1e-6);
@@ -294,5 +323,52 @@ mod tests {
         // The body is still carried: the first stage's forces hold its weight up.
         let fz: f64 = plan.forces[0].iter().map(|f| f.z).sum();
         assert!(fz > 0.8 * body.mass_kg * 9.81, "{fz} N");
+    }
+
+    /// How far each landing of `plan` moved its foothold inwards (towards the trunk's
+    /// centreline, heading +x) from eq. (1)–(4)'s, for the legs landing inside the horizon.
+    fn inward_moves(input: &MpcInput, plan: &MpcPlan) -> Vec<f64> {
+        (0..4)
+            .filter_map(|leg| {
+                let p = plan.footholds[leg]?;
+                let r = input.foot_ref[input.contacts.len() - 1][leg];
+                let outward = if leg.is_multiple_of(2) { 1.0 } else { -1.0 };
+                Some(outward * (r.y - p.y))
+            })
+            .collect()
+    }
+
+    /// The crawl's plan moves a foothold inwards (here by 1 cm; walking with the bar on the
+    /// circuit, the front feet by the full 3 cm); with `foothold_max_inward_m = 0` none moves
+    /// inwards.
+    #[test]
+    fn the_inward_bound_keeps_the_footholds_from_moving_inwards() {
+        let mut w = Walking::new();
+        let settings = w.settings.clone();
+        let mut moved = Vec::new();
+        let mut bounded = Vec::new();
+        for t in [1.3, 1.8, 2.3, 2.8] {
+            let input = w.input_at(t);
+            let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
+            moved.extend(inward_moves(&input, &free));
+            let mpc = MpcSettings {
+                foothold_max_inward_m: Some(0.0),
+                ..settings.mpc.clone()
+            };
+            let plan = Mpc::new(w.loco.mpc_model(), mpc).solve(&input);
+            assert_eq!(plan.status, MpcStatus::Solved);
+            bounded.extend(inward_moves(&input, &plan));
+        }
+        let bound = settings.mpc.foothold_max_deviation_m;
+        assert!(!moved.is_empty() && moved.len() == bounded.len());
+        assert!(
+            moved.iter().any(|m| *m > 0.005),
+            "free inward moves {moved:?}"
+        );
+        assert!(moved.iter().all(|m| *m <= bound + 1e-6), "{moved:?}");
+        assert!(
+            bounded.iter().all(|m| *m <= 1e-6),
+            "inward moves with the bound at 0: {bounded:?}"
+        );
     }
 }
