@@ -81,15 +81,20 @@ pub fn pacc_run(scenario: &Path, out: &Path, extra: &[&str]) -> Result<RunOutcom
 /// one run at a time per test binary (the runs would otherwise compete for the two cores), and
 /// asserts that it exited 0 and completed. Returns the metrics and the output folder.
 pub fn run_shipped(file: &str, name: &str, extra: &[&str]) -> (Value, PathBuf) {
-    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let out = out_dir(name);
-    let r = pacc_run(
+    run_scenario(
         &workspace().join("deploy/scenarios").join(file),
-        &out,
+        name,
         extra,
     )
-    .expect("pacc run");
+}
+
+/// [`run_shipped`] for a scenario file anywhere (e.g. a shipped one with a setting changed).
+pub fn run_scenario(scenario: &Path, name: &str, extra: &[&str]) -> (Value, PathBuf) {
+    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let file = scenario.display();
+    let out = out_dir(name);
+    let r = pacc_run(scenario, &out, extra).expect("pacc run");
     assert_eq!(
         r.code,
         Some(0),

@@ -2,36 +2,60 @@
 //! the rock field, with blind agents, closed loop in MuJoCo, every agent a separate process over
 //! Zenoh, lockstep.
 //!
-//! `rr-rope` is the circuit that completes, and this test holds it to that: the circuit counted
+//! `rr-rope` completes the circuit, and the first test holds it to that: the circuit counted
 //! complete by the sim-server, nobody falls, ZMP inside on ≥ 99 % of ticks for each robot, no
 //! missed tick, no MPC failure, the leader reaching every waypoint from its own reported pose
 //! with no feedback gap, and the follower's agent reading only its own robot's keys.
 //! The rope payload keeps ≥ 5 cm of clearance wherever it is not over the pallets (asserted).
 //! Not asserted, because it is not met (RESULTS.md): over the stairs it slides on the top pallet
-//! for about a second while the robots straddle them. rr-rigid and hr-rigid do not complete the circuit (RESULTS.md).
+//! for about a second while the robots straddle them.
+//!
+//! `rr-rigid` completes the circuit at one of the six leader start delays measured (3.25 s; the
+//! shipped 3.0 s and the others fall, RESULTS.md). The second test runs that start delay as a
+//! regression guard, not as a claim of robustness: the same checks, the payload never on the
+//! ground, and the paper's force signs and pendulum period on the whole circuit. hr-rigid does
+//! not complete the circuit (RESULTS.md).
 
-use pacc_tests::{agent_subscriptions, assert_carried_cleanly, log, num as f, robots, run_shipped};
+use pacc_tests::{
+    agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, robots, run_scenario,
+    run_shipped, workspace,
+};
+use serde_json::Value;
+use std::path::Path;
 
-#[test]
-fn rr_rope_completes_the_circuit() {
-    let (m, out) = run_shipped("rr-rope.toml", "circuit-rr-rope", &[]);
+/// What every completed circuit shows: counted complete, nobody fell (ZMP, ticks, MPC as in
+/// `assert_carried_cleanly`), the pair turned round, every waypoint reached from scheduled
+/// poses, and the follower's agent reading only its own robot's keys.
+fn assert_completed(m: &Value, out: &Path) {
     assert_eq!(m["circuit_completed"], true, "{m}");
-    for r in robots(&m).unwrap() {
+    for r in robots(m).unwrap() {
         assert_carried_cleanly(&r);
         assert_eq!(r["cmd_vel_timeouts"], 0, "{r}");
     }
     // The pair went round: the leader's heading turned by about π.
-    let leader = &robots(&m).unwrap()[0];
+    let leader = &robots(m).unwrap()[0];
     assert!(f(leader, "yaw_change_rad").abs() > 2.5, "{leader}");
 
     // Every waypoint reached, each block from the pose it was scheduled on.
-    let leader_log = log(&out, "leader");
+    let leader_log = log(out, "leader");
     let reached = leader_log.matches("waypoint reached").count();
     assert_eq!(reached, 4, "waypoints reached: {reached}\n{leader_log}");
     assert!(
         leader_log.contains("feedback_gaps=0"),
         "the leader computed blocks from unscheduled poses:\n{leader_log}"
     );
+    let subs = agent_subscriptions(out, 1);
+    assert!(
+        subs.iter()
+            .all(|k| k.contains("/robot/1/") || k.ends_with("/alive/sim")),
+        "follower subscriptions: {subs:?}"
+    );
+}
+
+#[test]
+fn rr_rope_completes_the_circuit() {
+    let (m, out) = run_shipped("rr-rope.toml", "circuit-rr-rope", &[]);
+    assert_completed(&m, &out);
 
     // ≥ 5 cm above the ground wherever the payload is not over the pallets (x 1.5–3.15 m,
     // |y| < 0.6 m); over them it is allowed to touch (see above), and the test says how long.
@@ -59,11 +83,37 @@ fn rr_rope_completes_the_circuit() {
         "payload: clearance off the stairs ≥ {worst_off_stairs:.3} m; touching ticks {}",
         m["payload"]["touching_ticks"]
     );
+}
 
-    let subs = agent_subscriptions(&out, 1);
-    assert!(
-        subs.iter()
-            .all(|k| k.contains("/robot/1/") || k.ends_with("/alive/sim")),
-        "follower subscriptions: {subs:?}"
+/// rr-rigid at the 3.25 s start delay: completes, with the bar never on the ground, the
+/// leader's mean longitudinal force negative and the follower's positive, and the force's
+/// dominant period within 10 % of the paper's pendulum 2π√(DE/g) ≈ 1.06 s (measured: 1.00 s
+/// for both, −14.2 / +16.7 N).
+#[test]
+fn rr_rigid_completes_the_circuit_at_the_3_25_s_start() {
+    let shipped = workspace().join("deploy/scenarios/rr-rigid.toml");
+    let text = std::fs::read_to_string(&shipped).expect("rr-rigid.toml");
+    let changed = text.replace("start_delay_s = 3.0\n", "start_delay_s = 3.25\n");
+    assert_ne!(
+        changed, text,
+        "rr-rigid.toml no longer starts the leader at 3.0 s"
     );
+    let dir = out_dir("circuit-rr-rigid-scenario");
+    let scenario = dir.join("rr-rigid-3.25.toml");
+    std::fs::write(&scenario, changed).expect("writing the scenario");
+    let (m, out) = run_scenario(&scenario, "circuit-rr-rigid", &[]);
+    assert_completed(&m, &out);
+    assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
+    let rs = robots(&m).unwrap();
+    let (leader, follower) = (&rs[0], &rs[1]);
+    assert!(f(leader, "fx_mean_n") < 0.0, "{leader}");
+    assert!(f(follower, "fx_mean_n") > 0.0, "{follower}");
+    for r in [leader, follower] {
+        let period = f(r, "fx_period_s");
+        assert!(
+            (period / 1.06 - 1.0).abs() <= 0.1,
+            "robot {}: force period {period} s",
+            r["id"]
+        );
+    }
 }
