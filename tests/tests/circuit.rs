@@ -13,8 +13,8 @@
 //! `rr-rigid` completes the circuit at one of the six leader start delays measured (3.25 s; the
 //! shipped 3.0 s and the others fall, RESULTS.md). The second test runs that start delay as a
 //! regression guard, not as a claim of robustness: the same checks, the payload never on the
-//! ground, and the paper's force signs and pendulum period on the whole circuit. hr-rigid does
-//! not complete the circuit (RESULTS.md).
+//! ground, and the paper's force signs on the whole circuit. hr-rigid does not complete the
+//! circuit (RESULTS.md).
 
 use pacc_tests::{
     agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, robots, run_scenario,
@@ -85,10 +85,11 @@ fn rr_rope_completes_the_circuit() {
     );
 }
 
-/// rr-rigid at the 3.25 s start delay: completes, with the bar never on the ground, the
-/// leader's mean longitudinal force negative and the follower's positive, and the force's
-/// dominant period within 10 % of the paper's pendulum 2π√(DE/g) ≈ 1.06 s (measured: 1.00 s
-/// for both, −14.2 / +16.7 N).
+/// rr-rigid at the 3.25 s start delay: completes, with the bar never on the ground and the
+/// leader's mean longitudinal force negative and the follower's positive (measured −14.2 /
+/// +16.7 N). The force's dominant period (1.00 s) is not asserted: every circuit run shows
+/// exactly 1.00 s, the rope pair's too, which is half the 2 s crawl cycle, so it says nothing
+/// of the paper's pendulum (RESULTS.md).
 #[test]
 fn rr_rigid_completes_the_circuit_at_the_3_25_s_start() {
     let shipped = workspace().join("deploy/scenarios/rr-rigid.toml");
@@ -108,12 +109,4 @@ fn rr_rigid_completes_the_circuit_at_the_3_25_s_start() {
     let (leader, follower) = (&rs[0], &rs[1]);
     assert!(f(leader, "fx_mean_n") < 0.0, "{leader}");
     assert!(f(follower, "fx_mean_n") > 0.0, "{follower}");
-    for r in [leader, follower] {
-        let period = f(r, "fx_period_s");
-        assert!(
-            (period / 1.06 - 1.0).abs() <= 0.1,
-            "robot {}: force period {period} s",
-            r["id"]
-        );
-    }
 }
