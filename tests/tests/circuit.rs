@@ -10,8 +10,8 @@
 //! Not asserted, because it is not met (RESULTS.md): over the stairs it slides on the top pallet
 //! for about a second while the robots straddle them.
 //!
-//! `rr-rigid` completes the circuit at one of the six leader start delays measured (3.25 s; the
-//! shipped 3.0 s and the others fall, RESULTS.md). The second test runs that start delay as a
+//! `rr-rigid` completes the circuit at two of the nine leader start delays measured (3.25 s and
+//! 5.0 s; the shipped 3.0 s and the others fall, RESULTS.md). The second test runs that start delay as a
 //! regression guard, not as a claim of robustness: the same checks, the payload never on the
 //! ground, and the paper's force signs on the whole circuit. hr-rigid does not complete the
 //! circuit (RESULTS.md).
