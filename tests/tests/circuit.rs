@@ -13,15 +13,15 @@
 //! `rr-rigid` completes the circuit at two of the nine leader start delays measured (3.25 s and
 //! 5.0 s; the shipped 3.0 s and the others fall, RESULTS.md). The second test runs that start delay as a
 //! regression guard, not as a claim of robustness: the same checks, the payload never on the
-//! ground, and the paper's force signs on the whole circuit. hr-rigid does not complete the
-//! circuit (RESULTS.md).
+//! ground, and the paper's force signs on the whole circuit. `hr-rigid` completes at two start
+//! delays of six (3.5 and 4.0 s); the third test runs 3.5 s the same way.
 
 use pacc_tests::{
     agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, robots, run_scenario,
     run_shipped, workspace,
 };
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// What every completed circuit shows: counted complete, nobody fell (ZMP, ticks, MPC as in
 /// `assert_carried_cleanly`), the pair turned round, every waypoint reached from scheduled
@@ -92,21 +92,53 @@ fn rr_rope_completes_the_circuit() {
 /// of the paper's pendulum (RESULTS.md).
 #[test]
 fn rr_rigid_completes_the_circuit_at_the_3_25_s_start() {
-    let shipped = workspace().join("deploy/scenarios/rr-rigid.toml");
-    let text = std::fs::read_to_string(&shipped).expect("rr-rigid.toml");
-    let changed = text.replace("start_delay_s = 3.0\n", "start_delay_s = 3.25\n");
-    assert_ne!(
-        changed, text,
-        "rr-rigid.toml no longer starts the leader at 3.0 s"
-    );
-    let dir = out_dir("circuit-rr-rigid-scenario");
-    let scenario = dir.join("rr-rigid-3.25.toml");
-    std::fs::write(&scenario, changed).expect("writing the scenario");
-    let (m, out) = run_scenario(&scenario, "circuit-rr-rigid", &[]);
+    let (m, out) = run_at_start_delay("rr-rigid", "3.25");
     assert_completed(&m, &out);
     assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
     let rs = robots(&m).unwrap();
     let (leader, follower) = (&rs[0], &rs[1]);
     assert!(f(leader, "fx_mean_n") < 0.0, "{leader}");
     assert!(f(follower, "fx_mean_n") > 0.0, "{follower}");
+}
+
+/// Runs the shipped circuit `name` (`deploy/scenarios/<name>.toml`, which starts the leader at
+/// 3.0 s) with the leader's start delayed by `delay_s` instead.
+fn run_at_start_delay(name: &str, delay_s: &str) -> (Value, PathBuf) {
+    let shipped = workspace().join(format!("deploy/scenarios/{name}.toml"));
+    let text = std::fs::read_to_string(&shipped).expect("shipped scenario");
+    let changed = text.replace(
+        "start_delay_s = 3.0\n",
+        &format!("start_delay_s = {delay_s}\n"),
+    );
+    assert_ne!(
+        changed, text,
+        "{name}.toml no longer starts the leader at 3.0 s"
+    );
+    let scenario =
+        out_dir(&format!("circuit-{name}-scenario")).join(format!("{name}-{delay_s}.toml"));
+    std::fs::write(&scenario, changed).expect("writing the scenario");
+    run_scenario(&scenario, &format!("circuit-{name}"), &[])
+}
+
+/// hr-rigid at the 3.5 s start delay: the robot, guided only by its arm, carries the bar behind
+/// the simulated human round the whole circuit with no fall, the bar never on the ground, its
+/// mean longitudinal force positive (measured +14.4 N), and its agent reading only its own keys.
+#[test]
+fn hr_rigid_completes_the_circuit_at_the_3_5_s_start() {
+    let (m, out) = run_at_start_delay("hr-rigid", "3.5");
+    assert_eq!(m["circuit_completed"], true, "{m}");
+    let rs = robots(&m).unwrap();
+    let robot = &rs[0];
+    assert_eq!(robot["role"], "follower");
+    assert_carried_cleanly(robot);
+    assert_eq!(robot["cmd_vel_timeouts"], 0, "{robot}");
+    assert!(f(robot, "yaw_change_rad").abs() > 2.5, "{robot}");
+    assert!(f(robot, "fx_mean_n") > 0.0, "{robot}");
+    assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
+    let subs = agent_subscriptions(&out, 0);
+    assert!(
+        subs.iter()
+            .all(|k| k.contains("/robot/0/") || k.ends_with("/alive/sim")),
+        "robot subscriptions: {subs:?}"
+    );
 }
