@@ -15,6 +15,7 @@ use crate::terrain::{GroundPlane, TerrainEstimate};
 use nalgebra::{Vector2, Vector3};
 use pacc_protocol::controller::SupportModel;
 pub use pacc_protocol::controller::{GaitKind, WalkSettings};
+use pacc_protocol::robot::leg_sign_y;
 
 /// Per-tick diagnostics of the walking controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,8 +34,8 @@ pub struct WalkDiag {
     /// ZMP slack of the installed plan at its current stage (None: no plan, or the stage has no
     /// ZMP constraint).
     pub plan_zmp_slack_m: Option<f64>,
-    /// Joints whose commanded torque was clipped this tick (FL, FR, RL, RR × hip, thigh, calf).
-    pub clipped: [bool; 12],
+    /// How many joints had their commanded torque clipped this tick (of 12).
+    pub clipped_joints: u8,
 }
 
 /// The walking controller.
@@ -388,7 +389,7 @@ impl Locomotion {
     ) -> FootholdInput {
         let home = self.model.home_feet_b[leg].xy();
         FootholdInput {
-            home_h: home + Vector2::new(0.0, self.settings.stance_widening_m * home.y.signum()),
+            home_h: home + Vector2::new(0.0, self.settings.stance_widening_m * leg_sign_y(leg)),
             vel_h: Vector2::new(cmd[0], cmd[1]),
             yaw_rate: cmd[2],
             duty_factor: self.gait.duty_factor,
@@ -576,8 +577,7 @@ impl Locomotion {
                         Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
                     let f = plan
                         .and_then(|(tp, p)| {
-                            let j =
-                                (((t - tp) / dt).floor().max(0.0) as usize).min(p.forces.len() - 1);
+                            let j = p.stage_at(*tp, t, dt);
                             (j..p.forces.len().min(j + 2))
                                 .find(|&j| p.contacts[j][leg])
                                 .map(|j| p.forces[j][leg])
@@ -694,11 +694,11 @@ impl Locomotion {
             plan_zmp_slack_m: plan
                 .filter(|_| self.settings.mpc.zmp_enabled)
                 .and_then(|(tp, p)| {
-                    let j = ((t - tp) / dt).floor().max(0.0) as usize;
+                    let j = p.stage_at(*tp, t, dt);
                     let constrained = p.contacts.get(j)?.iter().filter(|c| **c).count() >= 3;
                     p.zmp_slack.get(j).copied().filter(|_| constrained)
                 }),
-            clipped,
+            clipped_joints: clipped.iter().filter(|c| **c).count() as u8,
         };
         (tau, diag)
     }

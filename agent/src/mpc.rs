@@ -157,3 +157,12 @@ pub struct MpcPlan {
     /// Wall time of the solve (setup/update + factor + iterate), for statistics only.
     pub solve_time_s: f64,
 }
+
+impl MpcPlan {
+    /// The stage of this plan (solved at `t_plan`, stages `dt_s` long) running at time `t`,
+    /// clamped to the last stage.
+    pub fn stage_at(&self, t_plan: f64, t: f64, dt_s: f64) -> usize {
+        let k = ((t - t_plan) / dt_s).floor().max(0.0) as usize;
+        k.min(self.forces.len().saturating_sub(1))
+    }
+}

@@ -254,8 +254,7 @@ impl Agent {
                     if let Some(m) = diag.zmp_margin_m {
                         self.stats.zmp_margins_m.push(m);
                     }
-                    let clipped = diag.clipped.iter().filter(|c| **c).count() as u64;
-                    self.stats.clipped_joint_ticks += clipped;
+                    self.stats.clipped_joint_ticks += u64::from(diag.clipped_joints);
                     walk_diag = Some(diag);
                     (tau, "walk")
                 }
@@ -290,9 +289,7 @@ impl Agent {
                 late_feet: walk_diag.as_ref().map_or([false; 4], |d| d.late),
                 normal_force_n: walk_diag.as_ref().map(|d| d.normal_force_n),
                 mpc_zmp_slack_m: walk_diag.as_ref().and_then(|d| d.plan_zmp_slack_m),
-                clipped_joints: walk_diag
-                    .as_ref()
-                    .map_or(0, |d| d.clipped.iter().filter(|c| **c).count() as u8),
+                clipped_joints: walk_diag.as_ref().map_or(0, |d| d.clipped_joints),
                 feet_xy_m: est.feet_w.map(|p| [p.x, p.y]),
                 com_xy_m: [est.com.x, est.com.y],
                 yaw_rad: est.rpy.z,

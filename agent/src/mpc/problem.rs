@@ -8,6 +8,7 @@
 use super::{BaseState, MpcInput, MpcModel, MpcSettings};
 use crate::geometry::{rot_x, rot_y, rot_z, GRAVITY_M_S2};
 use nalgebra::{Matrix3, Vector2, Vector3};
+use pacc_protocol::robot::leg_sign_y;
 
 /// Polygon order of the legs, counter-clockwise seen from above: FL, RL, RR, FR.
 pub const CCW_LEGS: [usize; 4] = [0, 2, 3, 1];
@@ -54,9 +55,9 @@ pub struct Layout {
 }
 
 /// The world axis (0: x, 1: y) nearest to the trunk's lateral direction at heading `yaw`, and
-/// the sign of `leg`'s outward direction along it (legs FL, FR, RL, RR; left legs are even).
+/// the sign of `leg`'s outward direction along it (legs FL, FR, RL, RR).
 pub(crate) fn lateral_axis(yaw: f64, leg: usize) -> (usize, f64) {
-    let side = if leg.is_multiple_of(2) { 1.0 } else { -1.0 };
+    let side = leg_sign_y(leg);
     // The left of the heading is (−sin ψ, cos ψ).
     let (s, c) = yaw.sin_cos();
     let out = [-s * side, c * side];

@@ -246,7 +246,7 @@ mod tests {
     use crate::model::BodyModel;
     use crate::mpc::naive::standing_estimate;
     use crate::mpc::problem::torque_limited_stages;
-    use pacc_protocol::robot::{ArmDescription, RobotDescription};
+    use pacc_protocol::robot::{leg_sign_y, ArmDescription, RobotDescription};
     use pacc_protocol::scenario::ArmMount;
 
     /// An Aliengo with the PACC arm standing in its home pose, its crawl controller started at
@@ -332,8 +332,7 @@ mod tests {
             .filter_map(|leg| {
                 let p = plan.footholds[leg]?;
                 let r = input.foot_ref[input.contacts.len() - 1][leg];
-                let outward = if leg.is_multiple_of(2) { 1.0 } else { -1.0 };
-                Some(outward * (r.y - p.y))
+                Some(leg_sign_y(leg) * (r.y - p.y))
             })
             .collect()
     }
