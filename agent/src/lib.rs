@@ -31,6 +31,7 @@ pub mod cmd_vel;
 pub mod estimator;
 pub mod footholds;
 pub mod gait;
+pub mod gait_clock;
 pub mod geometry;
 pub mod guidance;
 pub mod kinematics;

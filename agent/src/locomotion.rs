@@ -5,6 +5,7 @@ use crate::arm::ArmWrench;
 use crate::estimator::Estimate;
 use crate::footholds::{self, FootholdInput};
 use crate::gait::{Gait, LegPhase};
+use crate::gait_clock::GaitClock;
 use crate::geometry::{rot_z, GRAVITY_M_S2};
 use crate::legdyn::LegDynamics;
 use crate::lowlevel::{clip, stance_torques, swing_torques};
@@ -29,6 +30,8 @@ pub struct WalkDiag {
     /// Legs in stance by the schedule whose foot is still searching for the ground (late
     /// touch-down): the MPC plans them as swing legs.
     pub late: [bool; 4],
+    /// The gait clock holds the next lift-off for a late foot.
+    pub gait_held: bool,
     /// Total normal force the stance legs are commanded (from the plan, before the torque clip).
     pub normal_force_n: f64,
     /// ZMP slack of the installed plan at its current stage (None: no plan, or the stage has no
@@ -41,10 +44,9 @@ pub struct WalkDiag {
 /// The walking controller.
 #[derive(Debug, Clone)]
 pub struct Locomotion {
-    gait: Gait,
+    clock: GaitClock,
     model: BodyModel,
     settings: WalkSettings,
-    t0: Option<f64>,
     lift_off: [Vector3<f64>; 4],
     plan: Option<(f64, MpcPlan)>,
     /// Rate-limited command and the time it was last updated.
@@ -103,10 +105,14 @@ impl Locomotion {
             GaitKind::Trot => Gait::trot(),
         };
         Self {
-            gait,
+            clock: GaitClock::new(
+                gait,
+                settings.gait_start_s,
+                settings.late_foot_holds_gait,
+                LATE_SEARCH_MAX_S,
+            ),
             model,
             settings,
-            t0: None,
             lift_off: [Vector3::zeros(); 4],
             plan: None,
             cmd: ([0.0; 3], None),
@@ -224,9 +230,16 @@ impl Locomotion {
         }
     }
 
-    fn gait_time(&mut self, t: f64) -> f64 {
-        let t0 = *self.t0.get_or_insert(t + self.settings.gait_start_s);
-        t - t0
+    /// Advances the gait clock to `t` (once per tick) and returns the gait time.
+    fn gait_time(&mut self, est: &Estimate, t: f64) -> f64 {
+        let blind_steps = self.settings.touchdown_search_m > 0.0;
+        let searching =
+            std::array::from_fn(|leg| blind_steps && !self.touched[leg] && !est.contact[leg]);
+        self.clock.advance(t, searching)
+    }
+
+    fn gait(&self) -> &Gait {
+        self.clock.gait()
     }
 
     fn ground_z(&self, est: &Estimate, stance: &[bool; 4]) -> f64 {
@@ -270,20 +283,6 @@ impl Locomotion {
             }
             None => 0.0,
         }
-    }
-
-    /// Per leg: the time a late foot (scheduled in stance, not yet on the ground since its
-    /// lift-off) has been searching downwards, while it may still search.
-    fn late_search(&self, est: &Estimate, tg: f64) -> [Option<f64>; 4] {
-        let blind_steps = self.settings.touchdown_search_m > 0.0;
-        std::array::from_fn(|leg| match self.gait.leg_phase(leg, tg) {
-            LegPhase::Stance { remaining_s } => {
-                let into = self.gait.stance_s() - remaining_s;
-                (blind_steps && !self.touched[leg] && !est.contact[leg] && into < LATE_SEARCH_MAX_S)
-                    .then_some(into)
-            }
-            LegPhase::Swing { .. } => None,
-        })
     }
 
     /// The swing height for `leg` towards `target`: the settings' height, except for a hind foot
@@ -345,7 +344,7 @@ impl Locomotion {
             .leg_dynamics
             .as_ref()
             .filter(|_| self.settings.low_level.swing_inverse_dynamics)?;
-        let duration = self.gait.swing_s();
+        let duration = self.gait().swing_s();
         let vel = |s: f64| {
             let (_, v) = swing_point(
                 self.lift_off[leg],
@@ -392,8 +391,8 @@ impl Locomotion {
             home_h: home + Vector2::new(0.0, self.settings.stance_widening_m * leg_sign_y(leg)),
             vel_h: Vector2::new(cmd[0], cmd[1]),
             yaw_rate: cmd[2],
-            duty_factor: self.gait.duty_factor,
-            step_frequency_hz: self.gait.step_frequency_hz,
+            duty_factor: self.gait().duty_factor,
+            step_frequency_hz: self.gait().step_frequency_hz,
             delta_pa,
             lift_off_z,
             vel_z,
@@ -410,23 +409,15 @@ impl Locomotion {
     ) -> MpcInput {
         let cmd = self.smooth_command(t, cmd);
         let (pose, _) = self.reference_pose(est, t, cmd);
-        let tg = self.gait_time(t);
+        let tg = self.gait_time(est, t);
         let s = &self.settings.mpc;
         let (n, dt) = (s.horizon, s.dt_s);
-        let mut contacts = self.gait.contact_plan(tg, dt, n);
-        let mut stance_now: [bool; 4] = std::array::from_fn(|l| self.gait.in_stance(l, tg));
-        // A late foot carries nothing until it finds the ground (at the latest when its search ends).
-        let late = self.late_search(est, tg);
-        for (leg, into) in late.iter().enumerate() {
-            if let Some(into) = into {
-                stance_now[leg] = false;
-                for (k, c) in contacts.iter_mut().enumerate() {
-                    if (k as f64) * dt < LATE_SEARCH_MAX_S - into {
-                        c[leg] = false;
-                    }
-                }
-            }
-        }
+        // A late foot carries nothing until it finds the ground (at the latest when its search
+        // ends); with the hold, the next lift-off waits for it.
+        let contacts = self.clock.contact_plan(t, dt, n);
+        let late = self.clock.late(t);
+        let stance_now: [bool; 4] =
+            std::array::from_fn(|l| self.gait().in_stance(l, tg) && late[l].is_none());
         let yaw0 = pose.z;
         let plane = self.ground(est, &stance_now);
         let ground = plane.height_at(est.com.xy());
@@ -472,11 +463,10 @@ impl Locomotion {
         // Reference feet: where they are until lift-off, then eq. (1)-(4) at touch-down.
         let mut foot_ref = vec![[Vector3::zeros(); 4]; n];
         for leg in 0..4 {
-            let (td_in, lo_z) = match self.gait.leg_phase(leg, tg) {
-                LegPhase::Stance { remaining_s } => {
-                    (remaining_s + self.gait.swing_s(), est.feet_w[leg].z)
-                }
-                LegPhase::Swing { remaining_s, .. } => (remaining_s, self.lift_off[leg].z),
+            let td_in = self.clock.touch_down_in(t, leg);
+            let lo_z = match self.clock.phase(leg) {
+                LegPhase::Stance { .. } => est.feet_w[leg].z,
+                LegPhase::Swing { .. } => self.lift_off[leg].z,
             };
             let target = match late[leg] {
                 // A late foot lands below where it is now searching.
@@ -532,7 +522,7 @@ impl Locomotion {
     /// started yet (when the stance needs no plan). Without one the agent stands instead.
     pub fn has_valid_plan(&self, t: f64) -> bool {
         let horizon_s = self.settings.mpc.horizon as f64 * self.settings.mpc.dt_s;
-        let before_gait = self.t0.is_none_or(|t0| t < t0);
+        let before_gait = self.clock.start().is_none_or(|t0| t < t0);
         before_gait || self.plan.as_ref().is_some_and(|(tp, _)| t - tp < horizon_s)
     }
 
@@ -545,9 +535,14 @@ impl Locomotion {
         arm: Option<&ArmWrench>,
     ) -> ([f64; 12], WalkDiag) {
         let cmd = self.smooth_command(t, cmd);
-        let tg = self.gait_time(t);
-        let phases: [LegPhase; 4] = std::array::from_fn(|l| self.gait.leg_phase(l, tg));
-        let stance: [bool; 4] = phases.map(|p| matches!(p, LegPhase::Stance { .. }));
+        self.gait_time(est, t);
+        let phases: [LegPhase; 4] = std::array::from_fn(|l| self.clock.phase(l));
+        let late = self.clock.late(t);
+        // Stance by the schedule: a late foot is due down (the held clock keeps it at the end
+        // of its swing).
+        let stance: [bool; 4] = std::array::from_fn(|l| {
+            late[l].is_some() || matches!(phases[l], LegPhase::Stance { .. })
+        });
         let n_stance = stance.iter().filter(|s| **s).count().max(1) as f64;
         let dt = self.settings.mpc.dt_s;
         let horizon_s = self.settings.mpc.horizon as f64 * dt;
@@ -559,18 +554,16 @@ impl Locomotion {
         let plan = self.plan.as_ref().filter(|(tp, _)| t - tp < horizon_s);
         let mut tau = [0.0; 12];
         let mut f_sum = Vector3::zeros();
-        let late = self.late_search(est, tg);
         for leg in 0..4 {
-            let torque = match phases[leg] {
-                LegPhase::Stance { .. } if late[leg].is_some() => {
+            let torque = match (phases[leg], late[leg]) {
+                (_, Some(into)) => {
                     // Late touch-down: keep lowering the foot until it finds the ground.
-                    let into = late[leg].unwrap_or(0.0);
                     let mut p = self.swing_target[leg];
                     p.z -= LATE_SEARCH_SPEED_M_S * into;
                     let v = Vector3::new(0.0, 0.0, -LATE_SEARCH_SPEED_M_S);
                     self.swing_leg(est, leg, &p, &v)
                 }
-                LegPhase::Stance { .. } => {
+                (LegPhase::Stance { .. }, None) => {
                     self.touched[leg] = true;
                     self.early_touch[leg] = None;
                     let nominal =
@@ -587,10 +580,13 @@ impl Locomotion {
                     f_sum += f;
                     stance_torques(est, leg, &f)
                 }
-                LegPhase::Swing {
-                    progress,
-                    remaining_s,
-                } => {
+                (
+                    LegPhase::Swing {
+                        progress,
+                        remaining_s,
+                    },
+                    None,
+                ) => {
                     let heuristic = footholds::world(
                         &self.foothold_input(leg, cmd, self.lift_off[leg].z, dpa, vel_z),
                         est.com,
@@ -609,7 +605,7 @@ impl Locomotion {
                         height,
                         self.settings.swing_xy_delay,
                         progress,
-                        self.gait.swing_s(),
+                        self.gait().swing_s(),
                     );
                     let foot = est.feet_w[leg];
                     if progress < STUMBLE_MIN_PROGRESS {
@@ -690,6 +686,7 @@ impl Locomotion {
             zmp_margin_m: polygon_margin(&zmp, &est.feet_w, &stance),
             stance,
             late: late.map(|l| l.is_some()),
+            gait_held: self.clock.held(),
             normal_force_n: f_sum.z,
             plan_zmp_slack_m: plan
                 .filter(|_| self.settings.mpc.zmp_enabled)
@@ -861,7 +858,7 @@ mod tests {
             .unwrap();
         assert!(rising.norm() > 0.05, "{rising}");
         // The same from the spline by hand: a = dv/ds / T at progress 0.1, q̇ = 0.
-        let t = loco.gait.swing_s();
+        let t = loco.gait().swing_s();
         let v = |s: f64| swing_point(est.feet_w[leg], target, 0.07, 0.0, s, t).1;
         let acc_b = est.rot.transpose() * (v(0.101) - v(0.099)) / (0.002 * t);
         let dynamics = LegDynamics::new(&robot);

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// Header of `robot-<id>-telemetry.csv`.
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,normal_force_n,mpc_zmp_slack_m,clipped_joints";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
@@ -177,11 +177,12 @@ impl Recorder {
         );
         let late = t.late_feet.map(u8::from);
         let row = format!(
-            "{row},{},{},{},{},{},{},{}",
+            "{row},{},{},{},{},{},{},{},{}",
             late[0],
             late[1],
             late[2],
             late[3],
+            u8::from(t.gait_held),
             opt(t.normal_force_n),
             opt(t.mpc_zmp_slack_m),
             t.clipped_joints

@@ -49,6 +49,9 @@ pub struct WalkSettings {
     /// touches the ground (early touch-down), so a blind robot finds a step that is lower than
     /// predicted. A foot still in the air at its scheduled touch-down keeps searching downwards.
     pub touchdown_search_m: f64,
+    /// While a foot searches for the ground after its scheduled touch-down, the gait holds the
+    /// next lift-off (at most the search's 0.5 s) instead of lifting another leg on schedule.
+    pub late_foot_holds_gait: bool,
     /// Follow the ground plane estimated from the feet: trunk height above the plane, trunk
     /// roll/pitch parallel to it, and eq. (3)'s V_z along its inclination (false: flat ground).
     pub terrain_following: bool,
@@ -89,6 +92,7 @@ impl Default for WalkSettings {
             swing_height_m: 0.07,
             swing_xy_delay: 0.0,
             touchdown_search_m: 0.0,
+            late_foot_holds_gait: false,
             terrain_following: true,
             terrain_attitude_gain: 0.5,
             body_height_m: 0.33,

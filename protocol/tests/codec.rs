@@ -131,6 +131,7 @@ fn telemetry() -> Telemetry {
         mpc_status: "solved".into(),
         stance: [true, false, true, true],
         late_feet: [false, false, true, false],
+        gait_held: true,
         normal_force_n: Some(281.5),
         mpc_zmp_slack_m: Some(0.093),
         clipped_joints: 3,

@@ -129,6 +129,30 @@ pub fn num(r: &Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("{key} missing in {r}"))
 }
 
+/// One row of a CSV written by `pacc run`, by column name.
+pub type CsvRow = std::collections::HashMap<String, String>;
+
+/// The rows of the CSV `name` in the run folder `out`.
+pub fn read_csv(out: &Path, name: &str) -> Vec<CsvRow> {
+    let text = std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(String::from)
+        .collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
 /// The Zenoh keys robot `id`'s agent subscribes to, from the line it logs at start-up.
 pub fn agent_subscriptions(out: &Path, id: u16) -> Vec<String> {
     let text = log(out, &format!("agent-{id}"));

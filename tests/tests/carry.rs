@@ -8,7 +8,9 @@
 //! estimate of eq. (6)–(8) matches the simulator's true hook force (error bounds below); and the
 //! follower's agent subscribes to no key but its own robot's.
 
-use pacc_tests::{agent_subscriptions, assert_carried_cleanly, num as f, robots, run_shipped};
+use pacc_tests::{
+    agent_subscriptions, assert_carried_cleanly, num as f, read_csv, robots, run_shipped, CsvRow,
+};
 use serde_json::Value;
 use std::path::Path;
 
@@ -39,24 +41,6 @@ fn assert_carried(m: &Value, min_payload_height: f64) {
 
 /// Estimated vs true hook force (world frame) at the ticks both were recorded, split into the
 /// quasi-static start (t < 0.5 s, standing) and the rest (walking): (median, p95) errors in N.
-type CsvRow = std::collections::HashMap<String, String>;
-
-/// The rows of a CSV file of the run, keyed by the header's column names.
-fn read_csv(out: &Path, name: &str) -> Vec<CsvRow> {
-    let text = std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let mut lines = text.lines();
-    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    lines
-        .map(|l| {
-            header
-                .iter()
-                .cloned()
-                .zip(l.split(',').map(String::from))
-                .collect()
-        })
-        .collect()
-}
-
 fn force_errors(out: &Path, robot: u16) -> [(f64, f64); 2] {
     let read = |name: &str| read_csv(out, name);
     let tel = read(&format!("robot-{robot}-telemetry.csv"));

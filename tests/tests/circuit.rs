@@ -13,12 +13,13 @@
 //! `rr-rigid` completes the circuit at two of the nine leader start delays measured (3.25 s and
 //! 5.0 s; the shipped 3.0 s and the others fall, RESULTS.md). The second test runs that start delay as a
 //! regression guard, not as a claim of robustness: the same checks, the payload never on the
-//! ground, and the paper's force signs on the whole circuit. `hr-rigid` completes at two start
-//! delays of six (3.5 and 4.0 s); the third test runs 3.5 s the same way.
+//! ground, and the paper's force signs on the whole circuit. `hr-rigid`, with the gait held
+//! while a foot searches for the ground (`late_foot_holds_gait`), completes at five start delays
+//! of six, the shipped 3.0 s among them; the third test runs it as shipped.
 
 use pacc_tests::{
-    agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, robots, run_scenario,
-    run_shipped, workspace,
+    agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, read_csv, robots,
+    run_scenario, run_shipped, workspace,
 };
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -120,12 +121,13 @@ fn run_at_start_delay(name: &str, delay_s: &str) -> (Value, PathBuf) {
     run_scenario(&scenario, &format!("circuit-{name}"), &[])
 }
 
-/// hr-rigid at the 3.5 s start delay: the robot, guided only by its arm, carries the bar behind
-/// the simulated human round the whole circuit with no fall, the bar never on the ground, its
-/// mean longitudinal force positive (measured +14.4 N), and its agent reading only its own keys.
+/// hr-rigid as shipped (the leader's start at 3.0 s, the gait held for late feet): the robot,
+/// guided only by its arm, carries the bar behind the simulated human round the whole circuit
+/// with no fall, the bar never on the ground, its mean longitudinal force positive (measured
+/// +15.1 N), and its agent reading only its own keys.
 #[test]
-fn hr_rigid_completes_the_circuit_at_the_3_5_s_start() {
-    let (m, out) = run_at_start_delay("hr-rigid", "3.5");
+fn hr_rigid_completes_the_circuit() {
+    let (m, out) = run_shipped("hr-rigid.toml", "circuit-hr-rigid", &[]);
     assert_eq!(m["circuit_completed"], true, "{m}");
     let rs = robots(&m).unwrap();
     let robot = &rs[0];
@@ -135,6 +137,13 @@ fn hr_rigid_completes_the_circuit_at_the_3_5_s_start() {
     assert!(f(robot, "yaw_change_rad").abs() > 2.5, "{robot}");
     assert!(f(robot, "fx_mean_n") > 0.0, "{robot}");
     assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
+    // The hold was used: some foot was late and the gait waited for it.
+    let held = read_csv(&out, "robot-0-telemetry.csv")
+        .iter()
+        .filter(|r| r["gait_held"] == "1")
+        .count();
+    assert!(held > 0, "the gait was never held");
+    println!("gait held on {held} telemetry rows");
     let subs = agent_subscriptions(&out, 0);
     assert!(
         subs.iter()
