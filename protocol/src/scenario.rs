@@ -764,6 +764,13 @@ impl Scenario {
                 format!("{} (0..=0.2 m)", w.stance_widening_m),
             ));
         }
+        let g = w.terrain_attitude_gain;
+        if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
+            return Err(invalid(
+                "controller.walk.terrain_attitude_gain",
+                format!("{g} (a fraction, 0..=1)"),
+            ));
+        }
         if let Some(d) = w.mpc.foothold_max_inward_m {
             if !(d.is_finite() && d >= 0.0) {
                 return Err(invalid(
@@ -995,6 +1002,12 @@ start = { x_m = -1.2 }
                 "{BASE}[controller.walk.mpc]\nfoothold_max_inward_m = -0.01\n"
             )),
             "controller.walk.mpc.foothold_max_inward_m"
+        );
+        assert_eq!(
+            field_of(&format!(
+                "{BASE}[controller.walk]\nterrain_attitude_gain = 1.5\n"
+            )),
+            "controller.walk.terrain_attitude_gain"
         );
     }
 
