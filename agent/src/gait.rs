@@ -104,17 +104,6 @@ impl Gait {
             }
         }
     }
-
-    /// Contact flags δ of the `n` MPC stages of length `dt` starting at gait time `t`, each
-    /// sampled at the middle of its stage.
-    pub fn contact_plan(&self, t: f64, dt: f64, n: usize) -> Vec<[bool; 4]> {
-        (0..n)
-            .map(|k| {
-                let tk = t + (k as f64 + 0.5) * dt;
-                std::array::from_fn(|leg| self.in_stance(leg, tk))
-            })
-            .collect()
-    }
 }
 
 #[cfg(test)]
@@ -169,13 +158,12 @@ mod tests {
     }
 
     #[test]
-    fn leg_phase_and_contact_plan_agree() {
+    fn leg_phase_and_in_stance_agree() {
         let g = Gait::crawl();
-        let plan = g.contact_plan(0.0, 0.04, 15);
-        assert_eq!(plan.len(), 15);
-        assert!(plan[0].iter().all(|c| *c));
-        // RL lifts off at 0.2 s and lands at 0.6 s: stages centred in (0.2, 0.6) are swing.
-        assert!(plan[4][2] && !plan[5][2] && !plan[14][2]);
+        assert!((0..4).all(|l| g.in_stance(l, 0.0)));
+        // RL lifts off at 0.2 s and lands at 0.6 s.
+        assert!(g.in_stance(2, 0.18) && !g.in_stance(2, 0.22) && !g.in_stance(2, 0.58));
+        assert!(g.in_stance(2, 0.62));
         match g.leg_phase(2, 0.4) {
             LegPhase::Swing {
                 progress,

@@ -276,6 +276,19 @@ mod tests {
     }
 
     #[test]
+    fn without_a_late_foot_the_plan_samples_the_schedule_at_stage_middles() {
+        let mut c = GaitClock::new(Gait::crawl(), 0.0, true, 0.5);
+        c.advance(0.0, [false; 4]);
+        let plan = c.contact_plan(0.0, 0.04, 15);
+        assert_eq!(plan.len(), 15);
+        assert!(plan[0].iter().all(|s| *s));
+        // RL lifts off at 0.2 s and lands at 0.6 s: stages centred in (0.2, 0.6) are swing.
+        assert!(plan[4][2] && !plan[5][2] && !plan[14][2]);
+        assert!(plan.iter().all(|s| s[0] && s[1] && s[3]));
+        assert!((c.touch_down_in(0.0, 2) - 0.6).abs() < 1e-9);
+    }
+
+    #[test]
     fn the_plan_expects_the_hold() {
         let mut c = GaitClock::new(Gait::crawl(), 0.0, true, 0.5);
         // RL in the air from lift-off to past its touch-down at 0.6 s.

@@ -27,7 +27,7 @@ pub struct WalkDiag {
     pub zmp_margin_m: Option<f64>,
     /// Legs in stance by the schedule.
     pub stance: [bool; 4],
-    /// Legs in stance by the schedule whose foot is still searching for the ground (late
+    /// Legs due down by the schedule whose foot is still searching for the ground (late
     /// touch-down): the MPC plans them as swing legs.
     pub late: [bool; 4],
     /// The gait clock holds the next lift-off for a late foot.
@@ -231,7 +231,7 @@ impl Locomotion {
     }
 
     /// Advances the gait clock to `t` (once per tick) and returns the gait time.
-    fn gait_time(&mut self, est: &Estimate, t: f64) -> f64 {
+    fn advance_clock(&mut self, est: &Estimate, t: f64) -> f64 {
         let blind_steps = self.settings.touchdown_search_m > 0.0;
         let searching =
             std::array::from_fn(|leg| blind_steps && !self.touched[leg] && !est.contact[leg]);
@@ -409,7 +409,7 @@ impl Locomotion {
     ) -> MpcInput {
         let cmd = self.smooth_command(t, cmd);
         let (pose, _) = self.reference_pose(est, t, cmd);
-        let tg = self.gait_time(est, t);
+        let tg = self.advance_clock(est, t);
         let s = &self.settings.mpc;
         let (n, dt) = (s.horizon, s.dt_s);
         // A late foot carries nothing until it finds the ground (at the latest when its search
@@ -535,7 +535,7 @@ impl Locomotion {
         arm: Option<&ArmWrench>,
     ) -> ([f64; 12], WalkDiag) {
         let cmd = self.smooth_command(t, cmd);
-        self.gait_time(est, t);
+        self.advance_clock(est, t);
         let phases: [LegPhase; 4] = std::array::from_fn(|l| self.clock.phase(l));
         let late = self.clock.late(t);
         // Stance by the schedule: a late foot is due down (the held clock keeps it at the end

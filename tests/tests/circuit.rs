@@ -15,7 +15,7 @@
 //! regression guard, not as a claim of robustness: the same checks, the payload never on the
 //! ground, and the paper's force signs on the whole circuit. `hr-rigid`, with the gait held
 //! while a foot searches for the ground (`late_foot_holds_gait`), completes at five start delays
-//! of six, the shipped 3.0 s among them; the third test runs it as shipped.
+//! of nine, the shipped 3.0 s among them; the third test runs it as shipped.
 
 use pacc_tests::{
     agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, read_csv, robots,
@@ -60,20 +60,12 @@ fn rr_rope_completes_the_circuit() {
 
     // ≥ 5 cm above the ground wherever the payload is not over the pallets (x 1.5–3.15 m,
     // |y| < 0.6 m); over them it is allowed to touch (see above), and the test says how long.
-    let text = std::fs::read_to_string(out.join("payload.csv")).expect("payload.csv");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
-    let (cx, cy, cc) = (col("x_m"), col("y_m"), col("clearance_m"));
     let mut worst_off_stairs = f64::INFINITY;
-    for l in lines {
-        let v: Vec<f64> = l
-            .split(',')
-            .map(|x| x.parse().unwrap_or(f64::NAN))
-            .collect();
-        let over_pallets = (1.5..=3.15).contains(&v[cx]) && v[cy].abs() < 0.6;
+    for row in read_csv(&out, "payload.csv") {
+        let v = |name: &str| row[name].parse().unwrap_or(f64::NAN);
+        let over_pallets = (1.5..=3.15).contains(&v("x_m")) && v("y_m").abs() < 0.6;
         if !over_pallets {
-            worst_off_stairs = worst_off_stairs.min(v[cc]);
+            worst_off_stairs = worst_off_stairs.min(v("clearance_m"));
         }
     }
     assert!(

@@ -39,7 +39,7 @@ pub struct Telemetry {
     pub mpc_status: String,
     /// Legs in stance by the schedule (FL, FR, RL, RR).
     pub stance: [bool; 4],
-    /// Legs in stance by the schedule whose foot is still searching for the ground after its
+    /// Legs due down by the schedule whose foot is still searching for the ground after its
     /// scheduled touch-down (late touch-down; the MPC plans them as swing legs).
     pub late_feet: [bool; 4],
     /// The gait clock is holding the next lift-off for a late foot
