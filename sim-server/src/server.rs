@@ -413,7 +413,17 @@ pub fn run(
             match scenario.step_mode {
                 StepMode::Lockstep => {
                     let tick_start = Instant::now();
-                    let deadline = tick_start + timeout;
+                    // While a robot's agent is gone, its robot lies damped and nothing answers
+                    // for it: the run goes on at real time (not at the physics' speed), as the
+                    // robot's world would, so a restarted agent finds the episode still running.
+                    let not_before = if slots.iter().any(|s| !s.live) {
+                        next_wall += period;
+                        Some(next_wall)
+                    } else {
+                        next_wall = tick_start;
+                        None
+                    };
+                    let deadline = (tick_start + timeout).max(not_before.unwrap_or(tick_start));
                     loop {
                         while let Ok(ev) = rx.try_recv() {
                             handle(
@@ -438,18 +448,27 @@ pub fn run(
                         let human_ready = !has_human
                             || !leader_live
                             || human_windows.iter().any(|w| w.covers(tick));
-                        if human_ready && slots.iter().all(|s| !s.live || s.pending.is_some()) {
+                        let now = Instant::now();
+                        let paced = not_before.is_none_or(|t| now >= t);
+                        if paced
+                            && human_ready
+                            && slots.iter().all(|s| !s.live || s.pending.is_some())
+                        {
                             break;
                         }
-                        let now = Instant::now();
                         if now >= deadline {
+                            // Past `not_before` too: someone live did not answer.
                             lockstep_timeouts += 1;
                             break;
                         }
                         if shutdown.requested() {
                             break;
                         }
-                        if let Ok(ev) = rx.recv_timeout(deadline - now) {
+                        let wake = match not_before {
+                            Some(t) if !paced => t,
+                            _ => deadline,
+                        };
+                        if let Ok(ev) = rx.recv_timeout(wake - now) {
                             handle(
                                 ev,
                                 &mut slots,

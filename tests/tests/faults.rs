@@ -214,6 +214,18 @@ fn wait_line(p: &Proc, needle: &str, secs: u64) -> String {
         })
 }
 
+/// The time of day, in seconds, that a log line is stamped with (`2026-12-16T20:28:20.332Z …`).
+fn log_seconds(line: &str) -> f64 {
+    let stamp = line.split_whitespace().next().unwrap_or_default();
+    let time = stamp
+        .split('T')
+        .nth(1)
+        .and_then(|t| t.strip_suffix('Z'))
+        .unwrap_or_else(|| panic!("no time stamp in {line}"));
+    let parts: Vec<f64> = time.split(':').map(|p| p.parse().unwrap()).collect();
+    parts[0] * 3600.0 + parts[1] * 60.0 + parts[2]
+}
+
 fn f(v: &Value, key: &str) -> f64 {
     v[key]
         .as_f64()
@@ -224,8 +236,8 @@ fn f(v: &Value, key: &str) -> f64 {
 fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let out = out_dir("fault-agent-kill");
-    // walk.toml, long enough that the sim (which does not wait for a dead agent) is still
-    // running when the new agent is up.
+    // walk.toml, long enough that the sim (which runs on at real time while the agent is gone)
+    // is still running when the new agent is up.
     let scenario = scenario_variant(
         &out,
         "walk.toml",
@@ -247,7 +259,7 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
     agent.kill();
 
     let damped = wait_line(&sim, "robot damped after its agent was lost", 10);
-    // Restart right away: the sim does not wait for a dead agent, so it runs on meanwhile.
+    // Restart right away: the sim does not wait for a dead agent; it runs on at real time.
     let mut agent2 = rig.agent(0, 0, "agent-0-restarted");
     assert_ne!(agent2.pid(), old_pid);
     let lost = wait_line(&sim, "agent liveliness lost", 1);
@@ -272,6 +284,14 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
     let again = wait_line(&sim, "robot commanded again after its agent rejoined", 20);
     let rejoin_tick = num(&rejoined, "tick");
     let again_tick = num(&again, "tick");
+    // Without its agent the run went on at real time, never faster: the wall time from the loss
+    // to the rejoin covers at least the simulated time in between (0.002 s a tick).
+    let wall = log_seconds(&rejoined) - log_seconds(&lost);
+    let simulated = (rejoin_tick - lost_tick) * 0.002;
+    assert!(
+        wall >= simulated - 0.01,
+        "{simulated} s simulated without the agent in {wall} s of wall time"
+    );
     assert!(
         again_tick - rejoin_tick <= 2.0,
         "rejoined at {rejoin_tick}, commanded again only at {again_tick}"
