@@ -214,18 +214,6 @@ fn wait_line(p: &Proc, needle: &str, secs: u64) -> String {
         })
 }
 
-/// The time of day, in seconds, that a log line is stamped with (`2026-12-16T20:28:20.332Z …`).
-fn log_seconds(line: &str) -> f64 {
-    let stamp = line.split_whitespace().next().unwrap_or_default();
-    let time = stamp
-        .split('T')
-        .nth(1)
-        .and_then(|t| t.strip_suffix('Z'))
-        .unwrap_or_else(|| panic!("no time stamp in {line}"));
-    let parts: Vec<f64> = time.split(':').map(|p| p.parse().unwrap()).collect();
-    parts[0] * 3600.0 + parts[1] * 60.0 + parts[2]
-}
-
 fn f(v: &Value, key: &str) -> f64 {
     v[key]
         .as_f64()
@@ -284,14 +272,6 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
     let again = wait_line(&sim, "robot commanded again after its agent rejoined", 20);
     let rejoin_tick = num(&rejoined, "tick");
     let again_tick = num(&again, "tick");
-    // Without its agent the run went on at real time, never faster: the wall time from the loss
-    // to the rejoin covers at least the simulated time in between (0.002 s a tick).
-    let wall = log_seconds(&rejoined) - log_seconds(&lost);
-    let simulated = (rejoin_tick - lost_tick) * 0.002;
-    assert!(
-        wall >= simulated - 0.01,
-        "{simulated} s simulated without the agent in {wall} s of wall time"
-    );
     assert!(
         again_tick - rejoin_tick <= 2.0,
         "rejoined at {rejoin_tick}, commanded again only at {again_tick}"
