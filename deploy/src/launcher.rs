@@ -97,7 +97,7 @@ impl Proc {
 }
 
 enum Record {
-    Telemetry(Telemetry),
+    Telemetry(Box<Telemetry>),
     Payload(PayloadTruth),
     Truth(GroundTruth),
     Sim(SimReport),
@@ -288,7 +288,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let t4 = tx.clone();
     let _telemetry = session
         .declare_subscriber(keys.every_robot(RobotChannel::Telemetry))
-        .callback(forward::<Telemetry>(t4, Record::Telemetry))
+        .callback(forward::<Telemetry>(t4, |t| Record::Telemetry(Box::new(t))))
         .wait()
         .map_err(z)?;
     let t5 = tx.clone();

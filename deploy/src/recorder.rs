@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// Header of `robot-<id>-telemetry.csv`.
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fr_x_m,fr_y_m,rl_x_m,rl_y_m,rr_x_m,rr_y_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
@@ -133,13 +133,14 @@ impl Recorder {
         }
         let zmp = t.zmp_xy_m;
         let s = t.stance.map(u8::from);
+        let c = t.foot_contact.map(u8::from);
         let feet: Vec<String> = t
-            .feet_xy_m
+            .feet_m
             .iter()
-            .map(|f| format!("{},{}", f[0], f[1]))
+            .map(|f| format!("{},{},{}", f[0], f[1], f[2]))
             .collect();
         let row = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             t.tick,
             t.sim_time_s,
             t.controller,
@@ -154,6 +155,10 @@ impl Recorder {
             s[1],
             s[2],
             s[3],
+            c[0],
+            c[1],
+            c[2],
+            c[3],
             t.com_xy_m[0],
             t.com_xy_m[1],
             t.yaw_rad,
@@ -297,5 +302,79 @@ impl Recorder {
                 self.write_errors += 1;
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pacc_protocol::RobotId;
+
+    fn telemetry(tick: u64) -> Telemetry {
+        Telemetry {
+            robot: RobotId(2),
+            tick,
+            sim_time_s: tick as f64 * 0.002,
+            controller: "walk".into(),
+            cmd_vel: [0.1, 0.0, 0.02],
+            base_height_m: 0.42,
+            zmp_margin_m: Some(0.05),
+            zmp_xy_m: None,
+            arm_force_world_n: [-12.0, 1.0, -30.0],
+            arm_moment_world_nm: [0.0, 9.0, 0.0],
+            arm_force_longitudinal_n: -12.0,
+            arm_moment_sagittal_nm: 9.0,
+            guidance_theta_psi_rad: [0.2, -0.1],
+            mpc_status: "solved".into(),
+            stance: [true, false, true, true],
+            foot_contact: [true, false, false, true],
+            late_feet: [false, false, true, false],
+            gait_held: true,
+            normal_force_n: Some(281.5),
+            mpc_zmp_slack_m: None,
+            clipped_joints: 2,
+            feet_m: [
+                [0.7, 0.13, 0.02],
+                [0.72, -0.13, 0.11],
+                [0.2, 0.13, 0.18],
+                [0.21, -0.14, 0.02],
+            ],
+            com_xy_m: [0.45, 0.0],
+            yaw_rad: 0.1,
+        }
+    }
+
+    #[test]
+    fn telemetry_rows_have_the_header_columns_with_the_feet_heights_and_contacts() {
+        let dir = std::env::temp_dir().join(format!("pacc-recorder-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut rec = Recorder::new(&dir);
+        rec.telemetry(&telemetry(100));
+        rec.telemetry(&telemetry(110));
+        rec.finish();
+        assert_eq!(rec.write_errors, 0);
+        let text = std::fs::read_to_string(dir.join("robot-2-telemetry.csv")).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header.join(","), TELEMETRY_HEADER);
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 2);
+        let col = |row: &[&str], name: &str| {
+            let i = header.iter().position(|h| *h == name).unwrap();
+            row[i].to_string()
+        };
+        for row in &rows {
+            assert_eq!(row.len(), header.len(), "{row:?}");
+            assert_eq!(col(row, "fr_z_m"), "0.11");
+            assert_eq!(col(row, "rl_z_m"), "0.18");
+            assert_eq!(col(row, "rr_y_m"), "-0.14");
+            assert_eq!(col(row, "contact_fl"), "1");
+            assert_eq!(col(row, "contact_rl"), "0");
+            assert_eq!(col(row, "stance_fr"), "0");
+            assert_eq!(col(row, "late_rl"), "1");
+            assert_eq!(col(row, "clipped_joints"), "2");
+        }
+        assert_eq!(col(&rows[1], "tick"), "110");
     }
 }

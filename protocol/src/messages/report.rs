@@ -39,6 +39,8 @@ pub struct Telemetry {
     pub mpc_status: String,
     /// Legs in stance by the schedule (FL, FR, RL, RR).
     pub stance: [bool; 4],
+    /// The feet's contact sensors as the agent read them on this tick (FL, FR, RL, RR).
+    pub foot_contact: [bool; 4],
     /// Legs due down by the schedule whose foot is still searching for the ground after its
     /// scheduled touch-down (late touch-down; the MPC plans them as swing legs).
     pub late_feet: [bool; 4],
@@ -53,8 +55,9 @@ pub struct Telemetry {
     pub mpc_zmp_slack_m: Option<f64>,
     /// Joints whose commanded torque was clipped at the limit on this tick (of 12).
     pub clipped_joints: u8,
-    /// Foot positions (x, y) in the world (FL, FR, RL, RR).
-    pub feet_xy_m: [[f64; 2]; 4],
+    /// Estimated foot positions (x, y, z) in the world (FL, FR, RL, RR): the leg kinematics
+    /// from the estimated base pose.
+    pub feet_m: [[f64; 3]; 4],
     /// CoM (x, y) in the world.
     pub com_xy_m: [f64; 2],
     /// Estimated heading (trunk yaw) in the world.
