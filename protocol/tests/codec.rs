@@ -593,7 +593,7 @@ fn joint_command_layout() {
         mode: CommandMode::Damp,
         tau_nm: vec![],
     };
-    // version 2 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
+    // version 5 = 05 00 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
     assert_eq!(encode(&damp), [0x05, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
 
     let torque = JointCommand {
