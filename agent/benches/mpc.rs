@@ -113,6 +113,8 @@ fn estimate(
         jac: home.jac,
         feet_w: *feet,
         contact,
+        // The MPC does not read the foot force sensors.
+        foot_force_w: [Vector3::zeros(); 4],
     }
 }
 

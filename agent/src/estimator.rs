@@ -41,6 +41,9 @@ pub struct Estimate {
     pub feet_w: [Vector3<f64>; 4],
     /// Contact switches.
     pub contact: [bool; 4],
+    /// The ground's force on each foot in the world: the foot force sensors (trunk frame)
+    /// rotated by the IMU attitude.
+    pub foot_force_w: [Vector3<f64>; 4],
 }
 
 /// Builds the estimate of one frame.
@@ -72,5 +75,6 @@ pub fn estimate(frame: &SensorFrame, kin: &LegKinematics, model: &BodyModel) -> 
         jac,
         feet_w: feet_b.map(|p| base_pos + rot * p),
         contact: frame.foot_contact,
+        foot_force_w: frame.foot_force_b_n.map(|f| rot * Vector3::from(f)),
     }
 }

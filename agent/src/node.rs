@@ -295,6 +295,7 @@ impl Agent {
                 feet_m: est.feet_w.map(|p| [p.x, p.y, p.z]),
                 com_xy_m: [est.com.x, est.com.y],
                 yaw_rad: est.rpy.z,
+                foot_force_w_n: est.foot_force_w.map(|f| f.into()),
             }
         });
         StepOutput {

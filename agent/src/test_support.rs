@@ -21,6 +21,7 @@ pub fn upright_frame(t: f64, q: [f64; 3]) -> SensorFrame {
         },
         foot_contact: [true; 4],
         foot_force_n: [60.0; 4],
+        foot_force_b_n: [[0.0, 0.0, 60.0]; 4],
         ground_truth: GroundTruthBase {
             pos_m: [0.0, 0.0, 0.337],
             lin_vel_m_s: [0.0; 3],

@@ -77,6 +77,7 @@ fn frame(robot: RobotId) -> SensorFrame {
         },
         foot_contact: [true; 4],
         foot_force_n: [0.0; 4],
+        foot_force_b_n: [[0.0; 3]; 4],
         ground_truth: GroundTruthBase {
             pos_m: [0.0; 3],
             lin_vel_m_s: [0.0; 3],
@@ -166,6 +167,7 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         feet_m: [[0.0; 3]; 4],
         com_xy_m: [0.0; 2],
         yaw_rad: 0.0,
+        foot_force_w_n: [[0.0; 3]; 4],
     }));
     let truth = envelope_variants(&encode(&GroundTruth {
         robot,

@@ -67,6 +67,12 @@ fn full_frame() -> SensorFrame {
         },
         foot_contact: [true, false, false, true],
         foot_force_n: [61.5, 0.0, 0.25, 58.75],
+        foot_force_b_n: [
+            [-3.5, 1.25, 61.5],
+            [0.0, 0.0, 0.0],
+            [0.125, -0.05, 0.25],
+            [7.75, -2.5, 58.75],
+        ],
         ground_truth: GroundTruthBase {
             pos_m: [1.25, -0.5, 0.337],
             lin_vel_m_s: [0.2, -0.01, 0.003],
@@ -144,6 +150,12 @@ fn telemetry() -> Telemetry {
         ],
         com_xy_m: [0.45, 0.0],
         yaw_rad: 0.1,
+        foot_force_w_n: [
+            [-3.0, 1.5, 60.0],
+            [0.0, 0.0, 0.0],
+            [0.5, -0.25, 30.0],
+            [6.0, -2.0, 59.0],
+        ],
     }
 }
 
@@ -575,14 +587,14 @@ fn non_finite_values_survive_the_wire_bit_for_bit() {
 #[test]
 fn envelope_is_a_little_endian_u16_version() {
     assert_eq!(
-        PROTOCOL_VERSION, 5,
+        PROTOCOL_VERSION, 6,
         "a version bump must update protocol/README.md"
     );
     assert_eq!(
         MAX_MESSAGE_BYTES, 65536,
         "a new limit must update protocol/README.md"
     );
-    assert_eq!(&encode(&agent_report())[..2], &[0x05, 0x00]);
+    assert_eq!(&encode(&agent_report())[..2], &[0x06, 0x00]);
 }
 
 #[test]
@@ -593,8 +605,8 @@ fn joint_command_layout() {
         mode: CommandMode::Damp,
         tau_nm: vec![],
     };
-    // version 5 = 05 00 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
-    assert_eq!(encode(&damp), [0x05, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
+    // version 6 = 06 00 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
+    assert_eq!(encode(&damp), [0x06, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
 
     let torque = JointCommand {
         robot: RobotId(200),
@@ -602,7 +614,7 @@ fn joint_command_layout() {
         mode: CommandMode::Torque,
         tau_nm: vec![1.0; 12],
     };
-    let mut expected = vec![0x05, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
+    let mut expected = vec![0x06, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
     for _ in 0..12 {
         expected.extend_from_slice(&1.0f64.to_le_bytes()); // 00 00 00 00 00 00 f0 3f
     }
@@ -618,7 +630,7 @@ fn velocity_window_layout() {
         vy_m_s: -2.0,
         yaw_rate_rad_s: 0.0,
     };
-    let mut expected = vec![0x05, 0x00, 0x7f, 0x80, 0x01];
+    let mut expected = vec![0x06, 0x00, 0x7f, 0x80, 0x01];
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xe0, 0x3f]);
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0x00, 0xc0]);
     expected.extend_from_slice(&[0; 8]);
@@ -631,13 +643,13 @@ fn sim_to_agent_layout() {
     let s = SimToAgent::Shutdown {
         reason: "ok".into(),
     };
-    assert_eq!(encode(&s), [0x05, 0x00, 0x01, 0x02, b'o', b'k']);
+    assert_eq!(encode(&s), [0x06, 0x00, 0x01, 0x02, b'o', b'k']);
 
     // Sensors: variant 0, then the frame's fields in order; fixed-size arrays carry no length,
     // bools are one byte each.
     let f = full_frame();
     let bytes = encode(&SimToAgent::Sensors(f.clone()));
-    let mut expected = vec![0x05, 0x00, 0x00];
+    let mut expected = vec![0x06, 0x00, 0x00];
     expected.extend_from_slice(&[0xac, 0x02]); // robot 300
     expected.extend_from_slice(&[0x87, 0xad, 0x4b]); // tick 1_234_567
     let mut push = |v: &[f64]| {
@@ -658,6 +670,7 @@ fn sim_to_agent_layout() {
             .for_each(|x| expected.extend_from_slice(&x.to_le_bytes()))
     };
     push(&f.foot_force_n);
+    push(f.foot_force_b_n.as_flattened());
     push(&f.ground_truth.pos_m);
     push(&f.ground_truth.lin_vel_m_s);
     assert_eq!(bytes, expected);
@@ -673,7 +686,7 @@ fn clock_and_report_layout() {
         state: RunState::Running,
         total_ticks: 2,
     };
-    let mut expected = vec![0x05, 0x00, 0x01];
+    let mut expected = vec![0x06, 0x00, 0x01];
     expected.extend_from_slice(&[0; 16]);
     expected.extend_from_slice(&[0x01, 0x01, 0x02]);
     assert_eq!(encode(&c), expected);
@@ -693,7 +706,7 @@ fn clock_and_report_layout() {
         payload: None,
         circuit_completed: None,
     };
-    let mut expected = vec![0x05, 0x00, 0x01, b's', 0x01, 0x00];
+    let mut expected = vec![0x06, 0x00, 0x01, b's', 0x01, 0x00];
     expected.extend_from_slice(&[0; 16]);
     // step mode, ticks, physics steps, unattributed, robots length, payload None, circuit None
     expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00]);
@@ -740,7 +753,7 @@ fn every_strict_prefix_is_refused() {
 
 #[test]
 fn wrong_version_is_refused() {
-    let wrong = [0u16, 1, 2, 3, 4, 6, 0x0500, 0xffff];
+    let wrong = [0u16, 1, 2, 3, 4, 5, 7, 0x0600, 0xffff];
     for kind in kinds() {
         for valid in &kind.valid {
             for v in wrong {
@@ -754,12 +767,12 @@ fn wrong_version_is_refused() {
                     kind.name
                 );
             }
-            // Big-endian 5 is version 1280, not 5.
+            // Big-endian 6 is version 1536, not 6.
             let mut bytes = valid.clone();
             bytes[..2].copy_from_slice(&PROTOCOL_VERSION.to_be_bytes());
             assert_eq!(
                 decode_no_panic(&kind, &bytes, "a big-endian header"),
-                Err(DecodeError::WrongVersion { got: 1280 })
+                Err(DecodeError::WrongVersion { got: 1536 })
             );
             // A wrong version alone, with no body, is still a wrong version.
             assert_eq!(
@@ -920,11 +933,11 @@ fn a_message_decoded_as_another_type_is_refused() {
 #[test]
 fn huge_declared_lengths_do_not_allocate_or_panic() {
     // A Vec<f64> or String that claims u64::MAX / usize::MAX elements is refused quickly.
-    let mut cmd = vec![0x05, 0x00, 0x00, 0x00, 0x00];
+    let mut cmd = vec![0x06, 0x00, 0x00, 0x00, 0x00];
     cmd.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01]);
     cmd.extend_from_slice(&[0; 16]);
     assert!(decode::<JointCommand>(&cmd).is_err());
-    let mut s = vec![0x05, 0x00, 0x01];
+    let mut s = vec![0x06, 0x00, 0x01];
     s.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
     s.extend_from_slice(b"abc");
     assert_eq!(decode::<SimToAgent>(&s), Err(DecodeError::Truncated));
@@ -1114,6 +1127,7 @@ fn f64_slots(f: &mut SensorFrame) -> Vec<&mut f64> {
     v.extend(f.imu.gyro_rad_s.iter_mut());
     v.extend(f.imu.accel_m_s2.iter_mut());
     v.extend(f.foot_force_n.iter_mut());
+    v.extend(f.foot_force_b_n.as_flattened_mut().iter_mut());
     v.extend(f.ground_truth.pos_m.iter_mut());
     v.extend(f.ground_truth.lin_vel_m_s.iter_mut());
     v
@@ -1125,7 +1139,7 @@ fn f64_slots_cover_the_whole_frame() {
     // grows and this fails until f64_slots (and so the NaN test below) covers it.
     let mut f = full_frame();
     let n = f64_slots(&mut f).len();
-    assert_eq!(n, 51);
+    assert_eq!(n, 63);
     let encoded = encode(&SimToAgent::Sensors(f));
     // header + variant + robot 300 (2 bytes) + tick (3 bytes) + floats + 4 contact bools
     assert_eq!(encoded.len(), 2 + 1 + 2 + 3 + 8 * n + 4);
@@ -1135,7 +1149,7 @@ fn f64_slots_cover_the_whole_frame() {
 fn sensor_frame_validation() {
     assert_eq!(full_frame().validate(), Ok(()));
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        for i in 0..51 {
+        for i in 0..f64_slots(&mut full_frame()).len() {
             let mut f = full_frame();
             *f64_slots(&mut f)[i] = bad;
             assert!(f.validate().is_err(), "slot {i} = {bad} accepted");

@@ -216,6 +216,7 @@ impl World {
             },
             foot_contact: touch.map(|f| f > CONTACT_THRESHOLD_N),
             foot_force_n: touch,
+            foot_force_b_n: self.foot_forces_b(idx),
             ground_truth: GroundTruthBase {
                 pos_m: pick3(s.pos),
                 lin_vel_m_s: pick3(s.linvel),
@@ -301,9 +302,47 @@ impl World {
         self.data.subtree_com()[self.robots[idx].trunk_body]
     }
 
+    /// Mass of robot `idx` (trunk, legs and arm).
+    pub fn robot_mass(&self, idx: usize) -> f64 {
+        self.data.model().body_subtreemass()[self.robots[idx].trunk_body]
+    }
+
     /// World position of robot `idx`'s foot sphere centre.
     pub fn foot_position(&self, idx: usize, leg: usize) -> [f64; 3] {
         self.data.geom_xpos()[self.robots[idx].feet[leg]]
+    }
+
+    /// The ground's force on each of robot `idx`'s feet (world frame), summed over the foot's
+    /// contacts; zero for a foot in the air.
+    pub fn foot_forces_world(&self, idx: usize) -> [[f64; 3]; N_LEGS] {
+        let feet = self.robots[idx].feet;
+        let d = self.data.ffi();
+        // SAFETY: `contact` holds `ncon` initialized entries after mj_step / mj_forward.
+        let contacts = unsafe { std::slice::from_raw_parts(d.contact, d.ncon.max(0) as usize) };
+        let mut out = [[0.0; 3]; N_LEGS];
+        for (i, c) in contacts.iter().enumerate() {
+            let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
+            let Some(leg) = feet.iter().position(|f| *f == a || *f == b) else {
+                continue;
+            };
+            // The force in the contact frame (normal, tangent, tangent), acting on the second
+            // geom; the frame's rows are its axes in the world.
+            let f = self.data.contact_force(i);
+            let sign = if feet[leg] == b { 1.0 } else { -1.0 };
+            for (k, o) in out[leg].iter_mut().enumerate() {
+                *o += sign * (0..3).map(|j| f[j] * c.frame[3 * j + k]).sum::<f64>();
+            }
+        }
+        out
+    }
+
+    /// [`Self::foot_forces_world`] in robot `idx`'s trunk frame (what a foot force sensor or
+    /// a joint-torque estimate gives).
+    fn foot_forces_b(&self, idx: usize) -> [[f64; 3]; N_LEGS] {
+        let m = self.data.xmat()[self.robots[idx].trunk_body];
+        // World to trunk: Rᵀ f, with R's rows m[0..3], m[3..6], m[6..9].
+        self.foot_forces_world(idx)
+            .map(|f| [0, 1, 2].map(|k| (0..3).map(|j| m[3 * j + k] * f[j]).sum()))
     }
 
     /// World-frame translational Jacobian of the foot centre w.r.t. the leg's three joints

@@ -485,6 +485,8 @@ pub fn standing_estimate(robot: &RobotDescription, model: &BodyModel, t: f64) ->
         jac,
         feet_w: feet_b.map(|p| base + p),
         contact: [true; 4],
+        // The MPC does not read the foot force sensors.
+        foot_force_w: [Vector3::zeros(); 4],
     }
 }
 

@@ -62,6 +62,9 @@ pub struct Telemetry {
     pub com_xy_m: [f64; 2],
     /// Estimated heading (trunk yaw) in the world.
     pub yaw_rad: f64,
+    /// The ground's force on each foot in the world (x, y, z; FL, FR, RL, RR): the foot force
+    /// sensors rotated by the estimated attitude.
+    pub foot_force_w_n: [[f64; 3]; 4],
 }
 
 /// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.

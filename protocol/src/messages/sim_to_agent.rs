@@ -62,6 +62,11 @@ pub struct SensorFrame {
     pub foot_contact: [bool; N_LEGS],
     /// Normal force on each foot's touch sensor.
     pub foot_force_n: [f64; N_LEGS],
+    /// The ground's force on each foot (x, y, z in the trunk frame), summed over the foot's
+    /// contacts: a 3-axis foot force sensor. Its direction tells an edge from a flat landing
+    /// (the force of an edge leans away from it); on hardware without foot sensors it is
+    /// estimated from the leg's joint torques.
+    pub foot_force_b_n: [[f64; 3]; N_LEGS],
     /// Ground-truth base state (see [`GroundTruthBase`]).
     pub ground_truth: GroundTruthBase,
 }
@@ -69,7 +74,8 @@ pub struct SensorFrame {
 impl SensorFrame {
     /// Checks what decoding cannot: every number finite and a unit-norm quaternion.
     pub fn validate(&self) -> Result<(), String> {
-        let groups: [(&str, &[f64]); 9] = [
+        let foot_force_b = self.foot_force_b_n.as_flattened();
+        let groups: [(&str, &[f64]); 10] = [
             ("leg_q_rad", &self.leg_q_rad),
             ("leg_dq_rad_s", &self.leg_dq_rad_s),
             ("arm_q_rad", &self.arm_q_rad),
@@ -78,6 +84,7 @@ impl SensorFrame {
             ("imu.gyro_rad_s", &self.imu.gyro_rad_s),
             ("imu.accel_m_s2", &self.imu.accel_m_s2),
             ("foot_force_n", &self.foot_force_n),
+            ("foot_force_b_n", foot_force_b),
             ("ground_truth.pos_m", &self.ground_truth.pos_m),
         ];
         for (name, values) in groups {
