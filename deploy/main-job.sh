@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: the paper's robot-robot carrying of a 7 kg rigid bar (Sec. IV-A) in simulation,
-# results written to disk. It runs the flat-ground version (rr-rigid-flat): the two-stage circuit
-# (deploy/scenarios/rr-rigid.toml) does not complete yet, see README "Status".
+# results written to disk. It runs the flat-ground version (rr-rigid-flat, about 30 s): the
+# two-stage circuit (deploy/scenarios/rr-rigid.toml, 170 s simulated) goes round at its shipped
+# start with no fall, but the bar grazes the top pallet, see README "Status".
 #   deploy/main-job.sh [OUT_DIR]        (default: out/main)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -10,13 +10,15 @@
 //! Not asserted, because it is not met (RESULTS.md): over the stairs it slides on the top pallet
 //! for about a second while the robots straddle them.
 //!
-//! `rr-rigid` and `hr-rigid` hold the gait while a foot searches for the ground
-//! (`late_foot_holds_gait`), and `rr-rigid` keeps its feet's planned forces within the joint
-//! torque limits (`torque_limits`). `rr-rigid` then completes cleanly at four of the nine leader
-//! start delays measured, not at the shipped 3.0 s (RESULTS.md); the second test runs the 3.5 s
-//! start as a regression guard, not as a claim of robustness: the same checks, the payload never
-//! on the ground, and the paper's force signs on the whole circuit. `hr-rigid` completes at five
-//! start delays of nine, the shipped 3.0 s among them; the third test runs it as shipped.
+//! `rr-rigid` walks without a touch-down search (each swing ends on its predicted foothold) and
+//! keeps its feet's planned forces within the joint torque limits (`torque_limits`). It then
+//! completes cleanly at seven of the nine leader start delays measured; at the shipped 3.0 s it
+//! goes round with no fall but the bar grazes the top pallet on 5 ticks (RESULTS.md item 21).
+//! The second test runs the 3.5 s start as a regression guard: the same checks, the payload
+//! never on the ground, and the paper's force signs on the whole circuit. `hr-rigid` searches
+//! for the ground and holds the gait while a foot searches (`late_foot_holds_gait`); it completes
+//! at five start delays of nine, the shipped 3.0 s among them; the third test runs it as
+//! shipped.
 
 use pacc_tests::{
     agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, read_csv, robots,
@@ -79,12 +81,12 @@ fn rr_rope_completes_the_circuit() {
     );
 }
 
-/// rr-rigid with its shipped settings at the 3.5 s start delay (one of the four of nine that
-/// complete; the shipped 3.0 s does not, RESULTS.md): completes, with the bar never on the
-/// ground, the leader's mean longitudinal force negative and the follower's positive (measured
-/// −12.5 / +15.2 N), and the hold used. The force's dominant period (1.00 s) is not asserted:
-/// every circuit run shows exactly 1.00 s, the rope pair's too, which is half the 2 s crawl
-/// cycle, so it says nothing of the paper's pendulum (RESULTS.md).
+/// rr-rigid with its shipped settings at the 3.5 s start delay (one of the seven of nine that
+/// complete cleanly, RESULTS.md item 21): completes, with the bar never on the ground, the
+/// leader's mean longitudinal force negative and the follower's positive (measured −13.3 /
+/// +15.8 N), and no foot ever late (there is no search to be late in). The force's dominant
+/// period (1.00 s) is not asserted: every circuit run shows exactly 1.00 s, the rope pair's too,
+/// which is half the 2 s crawl cycle, so it says nothing of the paper's pendulum (RESULTS.md).
 #[test]
 fn rr_rigid_completes_the_circuit_at_the_3_5_s_start() {
     let (m, out) = run_at_start_delay("rr-rigid", "3.5");
@@ -95,8 +97,7 @@ fn rr_rigid_completes_the_circuit_at_the_3_5_s_start() {
     assert!(f(leader, "fx_mean_n") < 0.0, "{leader}");
     assert!(f(follower, "fx_mean_n") > 0.0, "{follower}");
     let held = gait_held_rows(&out, 0) + gait_held_rows(&out, 1);
-    assert!(held > 0, "the gait was never held");
-    println!("gait held on {held} telemetry rows");
+    assert_eq!(held, 0, "the gait was held without a search");
 }
 
 /// Runs the shipped circuit `name` (`deploy/scenarios/<name>.toml`, which starts the leader at
