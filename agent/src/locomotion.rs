@@ -39,6 +39,10 @@ pub struct WalkDiag {
     pub plan_zmp_slack_m: Option<f64>,
     /// How many joints had their commanded torque clipped this tick (of 12).
     pub clipped_joints: u8,
+    /// Each leg's swing target in the world: the current one for a leg in swing, the last
+    /// one for a leg in stance (with the touch-down search's depth; zero before its first
+    /// swing).
+    pub swing_target: [Vector3<f64>; 4],
 }
 
 /// The walking controller.
@@ -696,6 +700,7 @@ impl Locomotion {
                     p.zmp_slack.get(j).copied().filter(|_| constrained)
                 }),
             clipped_joints: clipped.iter().filter(|c| **c).count() as u8,
+            swing_target: self.swing_target,
         };
         (tau, diag)
     }

@@ -296,6 +296,7 @@ impl Agent {
                 com_xy_m: [est.com.x, est.com.y],
                 yaw_rad: est.rpy.z,
                 foot_force_w_n: est.foot_force_w.map(|f| f.into()),
+                swing_target_m: walk_diag.as_ref().map(|d| d.swing_target.map(|p| p.into())),
             }
         });
         StepOutput {

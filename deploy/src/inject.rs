@@ -168,6 +168,7 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         com_xy_m: [0.0; 2],
         yaw_rad: 0.0,
         foot_force_w_n: [[0.0; 3]; 4],
+        swing_target_m: None,
     }));
     let truth = envelope_variants(&encode(&GroundTruth {
         robot,

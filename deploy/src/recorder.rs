@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// Header of `robot-<id>-telemetry.csv`.
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints,fl_fx_n,fl_fy_n,fl_fz_n,fr_fx_n,fr_fy_n,fr_fz_n,rl_fx_n,rl_fy_n,rl_fz_n,rr_fx_n,rr_fy_n,rr_fz_n";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints,fl_fx_n,fl_fy_n,fl_fz_n,fr_fx_n,fr_fy_n,fr_fz_n,rl_fx_n,rl_fy_n,rl_fz_n,rr_fx_n,rr_fy_n,rr_fz_n,fl_target_x_m,fl_target_y_m,fl_target_z_m,fr_target_x_m,fr_target_y_m,fr_target_z_m,rl_target_x_m,rl_target_y_m,rl_target_z_m,rr_target_x_m,rr_target_y_m,rr_target_z_m";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
@@ -197,7 +197,14 @@ impl Recorder {
             .iter()
             .map(|f| format!("{},{},{}", f[0], f[1], f[2]))
             .collect();
-        let row = format!("{row},{}", forces.join(","));
+        let targets: Vec<String> = match &t.swing_target_m {
+            Some(ts) => ts
+                .iter()
+                .map(|p| format!("{},{},{}", p[0], p[1], p[2]))
+                .collect(),
+            None => vec![",,".to_string(); 4],
+        };
+        let row = format!("{row},{},{}", forces.join(","), targets.join(","));
         self.force_series
             .entry(t.robot.0)
             .or_default()
@@ -353,16 +360,26 @@ mod tests {
                 [0.0, 0.0, 0.0],
                 [3.0, -1.5, 75.0],
             ],
+            swing_target_m: Some([
+                [0.9, 0.14, -0.08],
+                [0.72, -0.13, -0.1],
+                [0.4, 0.13, 0.05],
+                [0.21, -0.14, -0.1],
+            ]),
         }
     }
 
     #[test]
-    fn telemetry_rows_have_the_header_columns_with_the_feet_heights_contacts_and_forces() {
+    fn telemetry_rows_have_the_header_columns_with_the_feet_heights_contacts_forces_and_targets() {
         let dir = std::env::temp_dir().join(format!("pacc-recorder-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let mut rec = Recorder::new(&dir);
         rec.telemetry(&telemetry(100));
-        rec.telemetry(&telemetry(110));
+        // Without the walking controller there are no swing targets: empty cells.
+        rec.telemetry(&Telemetry {
+            swing_target_m: None,
+            ..telemetry(110)
+        });
         rec.finish();
         assert_eq!(rec.write_errors, 0);
         let text = std::fs::read_to_string(dir.join("robot-2-telemetry.csv")).unwrap();
@@ -392,5 +409,10 @@ mod tests {
             assert_eq!(col(row, "rr_fz_n"), "75");
         }
         assert_eq!(col(&rows[1], "tick"), "110");
+        assert_eq!(col(&rows[0], "fl_target_x_m"), "0.9");
+        assert_eq!(col(&rows[0], "fr_target_z_m"), "-0.1");
+        assert_eq!(col(&rows[0], "rr_target_y_m"), "-0.14");
+        assert_eq!(col(&rows[1], "fl_target_x_m"), "");
+        assert_eq!(col(&rows[1], "rr_target_z_m"), "");
     }
 }

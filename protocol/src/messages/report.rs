@@ -65,6 +65,10 @@ pub struct Telemetry {
     /// The ground's force on each foot in the world (x, y, z; FL, FR, RL, RR): the foot force
     /// sensors rotated by the estimated attitude.
     pub foot_force_w_n: [[f64; 3]; 4],
+    /// Each leg's swing target in the world (x, y, z; FL, FR, RL, RR): the current one for a
+    /// leg in swing, the last one for a leg in stance, the touch-down search's depth included
+    /// (None without the walking controller).
+    pub swing_target_m: Option<[[f64; 3]; 4]>,
 }
 
 /// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.
