@@ -7,6 +7,7 @@ use crate::mjcf::{
 };
 use crate::names::Names;
 use mujoco_rs::prelude::*;
+use nalgebra::{Matrix3, Vector3};
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
 use pacc_protocol::messages::{N_ARM_JOINTS, N_LEGS, N_LEG_JOINTS};
 use pacc_protocol::scenario::Scenario;
@@ -316,11 +317,8 @@ impl World {
     /// contacts; zero for a foot in the air.
     pub fn foot_forces_world(&self, idx: usize) -> [[f64; 3]; N_LEGS] {
         let feet = self.robots[idx].feet;
-        let d = self.data.ffi();
-        // SAFETY: `contact` holds `ncon` initialized entries after mj_step / mj_forward.
-        let contacts = unsafe { std::slice::from_raw_parts(d.contact, d.ncon.max(0) as usize) };
         let mut out = [[0.0; 3]; N_LEGS];
-        for (i, c) in contacts.iter().enumerate() {
+        for (i, c) in self.contacts().iter().enumerate() {
             let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
             let Some(leg) = feet.iter().position(|f| *f == a || *f == b) else {
                 continue;
@@ -339,10 +337,18 @@ impl World {
     /// [`Self::foot_forces_world`] in robot `idx`'s trunk frame (what a foot force sensor or
     /// a joint-torque estimate gives).
     fn foot_forces_b(&self, idx: usize) -> [[f64; 3]; N_LEGS] {
-        let m = self.data.xmat()[self.robots[idx].trunk_body];
-        // World to trunk: Rᵀ f, with R's rows m[0..3], m[3..6], m[6..9].
+        // xmat is the trunk-to-world rotation, row-major.
+        let r = Matrix3::from_row_slice(&self.data.xmat()[self.robots[idx].trunk_body]);
         self.foot_forces_world(idx)
-            .map(|f| [0, 1, 2].map(|k| (0..3).map(|j| m[3 * j + k] * f[j]).sum()))
+            .map(|f| (r.transpose() * Vector3::from(f)).into())
+    }
+
+    /// The contacts of the last step.
+    fn contacts(&self) -> &[mujoco_rs::mujoco_c::mjContact] {
+        let d = self.data.ffi();
+        // SAFETY: `contact` holds `ncon` initialized entries after mj_step / mj_forward, and
+        // they live as long as `self.data`.
+        unsafe { std::slice::from_raw_parts(d.contact, d.ncon.max(0) as usize) }
     }
 
     /// World-frame translational Jacobian of the foot centre w.r.t. the leg's three joints
@@ -485,10 +491,7 @@ impl World {
     pub fn payload_state(&self) -> Option<PayloadState> {
         let p = self.payload.as_ref()?;
         let pos = self.data.xpos()[p.body];
-        let d = self.data.ffi();
-        // SAFETY: `contact` holds `ncon` initialized entries after mj_step / mj_forward.
-        let contacts = unsafe { std::slice::from_raw_parts(d.contact, d.ncon.max(0) as usize) };
-        let touching = contacts.iter().any(|c| {
+        let touching = self.contacts().iter().any(|c| {
             let (a, b) = (c.geom[0] as usize, c.geom[1] as usize);
             (p.geoms.contains(&a) && self.floor_geoms.contains(&b))
                 || (p.geoms.contains(&b) && self.floor_geoms.contains(&a))
