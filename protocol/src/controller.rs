@@ -195,6 +195,10 @@ pub struct LowLevelGains {
     /// (M q̈ + C q̇, trunk taken as fixed) on top of the PD. Off by default: it halves the feet's
     /// lateral landing error but did worse on the stairs (RESULTS.md).
     pub swing_inverse_dynamics: bool,
+    /// A swing leg's thigh turned back beyond this angle (rad; the foot folded up towards the
+    /// hip) meets a spring and a damper that turn it back, before its momentum carries it over
+    /// the top, with the knee above the hip (RESULTS.md). None: no guard.
+    pub swing_thigh_guard_rad: Option<f64>,
 }
 
 impl Default for LowLevelGains {
@@ -204,6 +208,7 @@ impl Default for LowLevelGains {
             kd_swing_n_s_per_m: 10.0,
             torque_fraction: 0.9,
             swing_inverse_dynamics: false,
+            swing_thigh_guard_rad: None,
         }
     }
 }

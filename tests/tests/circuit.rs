@@ -10,22 +10,22 @@
 //! Not asserted, because it is not met (RESULTS.md): over the stairs it slides on the top pallet
 //! for about a second while the robots straddle them.
 //!
-//! `rr-rigid` walks without a touch-down search (each swing ends on its predicted foothold) and
-//! keeps its feet's planned forces within the joint torque limits (`torque_limits`). It then
-//! completes cleanly at seven of the nine leader start delays measured; at the shipped 3.0 s it
-//! goes round with no fall but the bar grazes the top pallet on 5 ticks (RESULTS.md item 21).
-//! The second test runs the 3.5 s start as a regression guard: the same checks, the payload
-//! never on the ground, and the paper's force signs on the whole circuit. `hr-rigid` searches
+//! `rr-rigid` walks without a touch-down search (each swing ends on its predicted foothold),
+//! keeps its feet's planned forces within the joint torque limits (`torque_limits`) and guards
+//! its swing thighs against folding over the top (`swing_thigh_guard_rad`). It then completes
+//! cleanly at all nine leader start delays measured (RESULTS.md item 22); without the guard, at
+//! the shipped 3.0 s the bar grazed the top pallet on 5 ticks, which the second test would
+//! catch: the same checks, the payload never on the ground, and the paper's force signs on the
+//! whole circuit. `hr-rigid` searches
 //! for the ground and holds the gait while a foot searches (`late_foot_holds_gait`); it completes
 //! at five start delays of nine, the shipped 3.0 s among them; the third test runs it as
 //! shipped.
 
 use pacc_tests::{
-    agent_subscriptions, assert_carried_cleanly, log, num as f, out_dir, read_csv, robots,
-    run_scenario, run_shipped, workspace,
+    agent_subscriptions, assert_carried_cleanly, log, num as f, read_csv, robots, run_shipped,
 };
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// What every completed circuit shows: counted complete, nobody fell (ZMP, ticks, MPC as in
 /// `assert_carried_cleanly`), the pair turned round, every waypoint reached from scheduled
@@ -81,15 +81,15 @@ fn rr_rope_completes_the_circuit() {
     );
 }
 
-/// rr-rigid with its shipped settings at the 3.5 s start delay (one of the seven of nine that
-/// complete cleanly, RESULTS.md item 21): completes, with the bar never on the ground, the
-/// leader's mean longitudinal force negative and the follower's positive (measured −13.3 /
-/// +15.8 N), and no foot ever late (there is no search to be late in). The force's dominant
-/// period (1.00 s) is not asserted: every circuit run shows exactly 1.00 s, the rope pair's too,
-/// which is half the 2 s crawl cycle, so it says nothing of the paper's pendulum (RESULTS.md).
+/// rr-rigid as shipped (the leader's start at 3.0 s): completes, with the bar never on the
+/// ground (measured: 1.0 cm above the terrain at its closest), the leader's mean longitudinal
+/// force negative and the follower's positive (measured −13.6 / +16.0 N), and no foot ever late
+/// (there is no search to be late in). The force's dominant period (1.00 s) is not asserted:
+/// every circuit run shows exactly 1.00 s, the rope pair's too, which is half the 2 s crawl
+/// cycle, so it says nothing of the paper's pendulum (RESULTS.md).
 #[test]
-fn rr_rigid_completes_the_circuit_at_the_3_5_s_start() {
-    let (m, out) = run_at_start_delay("rr-rigid", "3.5");
+fn rr_rigid_completes_the_circuit() {
+    let (m, out) = run_shipped("rr-rigid.toml", "circuit-rr-rigid", &[]);
     assert_completed(&m, &out);
     assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
     let rs = robots(&m).unwrap();
@@ -98,25 +98,6 @@ fn rr_rigid_completes_the_circuit_at_the_3_5_s_start() {
     assert!(f(follower, "fx_mean_n") > 0.0, "{follower}");
     let held = gait_held_rows(&out, 0) + gait_held_rows(&out, 1);
     assert_eq!(held, 0, "the gait was held without a search");
-}
-
-/// Runs the shipped circuit `name` (`deploy/scenarios/<name>.toml`, which starts the leader at
-/// 3.0 s) with the leader's start delayed by `delay_s` instead.
-fn run_at_start_delay(name: &str, delay_s: &str) -> (Value, PathBuf) {
-    let shipped = workspace().join(format!("deploy/scenarios/{name}.toml"));
-    let text = std::fs::read_to_string(&shipped).expect("shipped scenario");
-    let changed = text.replace(
-        "start_delay_s = 3.0\n",
-        &format!("start_delay_s = {delay_s}\n"),
-    );
-    assert_ne!(
-        changed, text,
-        "{name}.toml no longer starts the leader at 3.0 s"
-    );
-    let scenario =
-        out_dir(&format!("circuit-{name}-scenario")).join(format!("{name}-{delay_s}.toml"));
-    std::fs::write(&scenario, changed).expect("writing the scenario");
-    run_scenario(&scenario, &format!("circuit-{name}"), &[])
 }
 
 /// How many of robot `id`'s telemetry rows show the gait held for a late foot.
