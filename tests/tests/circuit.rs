@@ -16,10 +16,9 @@
 //! cleanly at all nine leader start delays measured (RESULTS.md item 22); without the guard, at
 //! the shipped 3.0 s the bar grazed the top pallet on 5 ticks, which the second test would
 //! catch: the same checks, the payload never on the ground, and the paper's force signs on the
-//! whole circuit. `hr-rigid` searches
-//! for the ground and holds the gait while a foot searches (`late_foot_holds_gait`); it completes
-//! at five start delays of nine, the shipped 3.0 s among them; the third test runs it as
-//! shipped.
+//! whole circuit. `hr-rigid` searches for the ground and holds the gait while a foot searches
+//! (`late_foot_holds_gait`); it completes at five start delays of nine, the shipped 3.0 s among
+//! them; the third test runs it as shipped.
 
 use pacc_tests::{
     agent_subscriptions, assert_carried_cleanly, log, num as f, read_csv, robots, run_shipped,
