@@ -297,6 +297,11 @@ impl Agent {
                 yaw_rad: est.rpy.z,
                 foot_force_w_n: est.foot_force_w.map(|f| f.into()),
                 swing_target_m: walk_diag.as_ref().map(|d| d.swing_target.map(|p| p.into())),
+                joint_q_rad: est.q,
+                joint_dq_rad_s: est.dq,
+                joint_tau_nm: std::array::from_fn(|leg| {
+                    [tau[3 * leg], tau[3 * leg + 1], tau[3 * leg + 2]]
+                }),
             }
         });
         StepOutput {

@@ -169,6 +169,9 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         yaw_rad: 0.0,
         foot_force_w_n: [[0.0; 3]; 4],
         swing_target_m: None,
+        joint_q_rad: [[0.0; 3]; 4],
+        joint_dq_rad_s: [[0.0; 3]; 4],
+        joint_tau_nm: [[0.0; 3]; 4],
     }));
     let truth = envelope_variants(&encode(&GroundTruth {
         robot,

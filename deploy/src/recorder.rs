@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// Header of `robot-<id>-telemetry.csv`.
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints,fl_fx_n,fl_fy_n,fl_fz_n,fr_fx_n,fr_fy_n,fr_fz_n,rl_fx_n,rl_fy_n,rl_fz_n,rr_fx_n,rr_fy_n,rr_fz_n,fl_target_x_m,fl_target_y_m,fl_target_z_m,fr_target_x_m,fr_target_y_m,fr_target_z_m,rl_target_x_m,rl_target_y_m,rl_target_z_m,rr_target_x_m,rr_target_y_m,rr_target_z_m";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,base_height_m,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,gait_held,normal_force_n,mpc_zmp_slack_m,clipped_joints,fl_fx_n,fl_fy_n,fl_fz_n,fr_fx_n,fr_fy_n,fr_fz_n,rl_fx_n,rl_fy_n,rl_fz_n,rr_fx_n,rr_fy_n,rr_fz_n,fl_target_x_m,fl_target_y_m,fl_target_z_m,fr_target_x_m,fr_target_y_m,fr_target_z_m,rl_target_x_m,rl_target_y_m,rl_target_z_m,rr_target_x_m,rr_target_y_m,rr_target_z_m,fl_hip_q_rad,fl_thigh_q_rad,fl_knee_q_rad,fr_hip_q_rad,fr_thigh_q_rad,fr_knee_q_rad,rl_hip_q_rad,rl_thigh_q_rad,rl_knee_q_rad,rr_hip_q_rad,rr_thigh_q_rad,rr_knee_q_rad,fl_hip_dq_rad_s,fl_thigh_dq_rad_s,fl_knee_dq_rad_s,fr_hip_dq_rad_s,fr_thigh_dq_rad_s,fr_knee_dq_rad_s,rl_hip_dq_rad_s,rl_thigh_dq_rad_s,rl_knee_dq_rad_s,rr_hip_dq_rad_s,rr_thigh_dq_rad_s,rr_knee_dq_rad_s,fl_hip_tau_nm,fl_thigh_tau_nm,fl_knee_tau_nm,fr_hip_tau_nm,fr_thigh_tau_nm,fr_knee_tau_nm,rl_hip_tau_nm,rl_thigh_tau_nm,rl_knee_tau_nm,rr_hip_tau_nm,rr_thigh_tau_nm,rr_knee_tau_nm";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
@@ -204,7 +204,17 @@ impl Recorder {
                 .collect(),
             None => vec![",,".to_string(); 4],
         };
-        let row = format!("{row},{},{}", forces.join(","), targets.join(","));
+        let joints: Vec<String> = [&t.joint_q_rad, &t.joint_dq_rad_s, &t.joint_tau_nm]
+            .iter()
+            .flat_map(|v| v.iter().flatten())
+            .map(|x| x.to_string())
+            .collect();
+        let row = format!(
+            "{row},{},{},{}",
+            forces.join(","),
+            targets.join(","),
+            joints.join(",")
+        );
         self.force_series
             .entry(t.robot.0)
             .or_default()
@@ -366,11 +376,29 @@ mod tests {
                 [0.4, 0.13, 0.05],
                 [0.21, -0.14, -0.1],
             ]),
+            joint_q_rad: [
+                [0.0, 0.67, -1.3],
+                [-0.05, 0.8, -1.5],
+                [0.1, 2.61, -2.78],
+                [0.0, 0.67, -1.3],
+            ],
+            joint_dq_rad_s: [
+                [0.0, 0.5, -1.0],
+                [0.25, -13.3, 2.0],
+                [0.0, 0.0, 0.0],
+                [-0.5, 1.0, 0.125],
+            ],
+            joint_tau_nm: [
+                [1.0, -8.5, 20.0],
+                [0.0, 4.25, -3.0],
+                [-2.0, -30.0, 44.4],
+                [0.5, 0.0, 12.0],
+            ],
         }
     }
 
     #[test]
-    fn telemetry_rows_have_the_header_columns_with_the_feet_heights_contacts_forces_and_targets() {
+    fn telemetry_rows_have_the_header_columns_with_the_feet_contacts_forces_targets_and_joints() {
         let dir = std::env::temp_dir().join(format!("pacc-recorder-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let mut rec = Recorder::new(&dir);
@@ -407,6 +435,14 @@ mod tests {
             assert_eq!(col(row, "fr_fz_n"), "0");
             assert_eq!(col(row, "rr_fy_n"), "-1.5");
             assert_eq!(col(row, "rr_fz_n"), "75");
+            assert_eq!(col(row, "fl_hip_q_rad"), "0");
+            assert_eq!(col(row, "rl_thigh_q_rad"), "2.61");
+            assert_eq!(col(row, "rl_knee_q_rad"), "-2.78");
+            assert_eq!(col(row, "fr_thigh_dq_rad_s"), "-13.3");
+            assert_eq!(col(row, "rr_knee_dq_rad_s"), "0.125");
+            assert_eq!(col(row, "fr_thigh_tau_nm"), "4.25");
+            assert_eq!(col(row, "rl_knee_tau_nm"), "44.4");
+            assert_eq!(col(row, "rr_knee_tau_nm"), "12");
         }
         assert_eq!(col(&rows[1], "tick"), "110");
         assert_eq!(col(&rows[0], "fl_target_x_m"), "0.9");

@@ -69,6 +69,12 @@ pub struct Telemetry {
     /// leg in swing, the last one for a leg in stance, the touch-down search's depth included
     /// (None without the walking controller).
     pub swing_target_m: Option<[[f64; 3]; 4]>,
+    /// The joint angles the agent read on this tick (hip, thigh, knee per leg; FL, FR, RL, RR).
+    pub joint_q_rad: [[f64; 3]; 4],
+    /// The joint velocities the agent read on this tick.
+    pub joint_dq_rad_s: [[f64; 3]; 4],
+    /// The joint torques the agent commanded on this tick (after the clip).
+    pub joint_tau_nm: [[f64; 3]; 4],
 }
 
 /// An agent's end-of-run report, on `pacc/<world>/robot/<id>/report`.
