@@ -369,12 +369,16 @@ impl Locomotion {
     }
 
     /// Records the feet's ground contacts of this tick and refreshes the plane.
-    fn update_terrain(&mut self, est: &Estimate, t: f64, stance: &[bool; 4]) {
+    fn update_terrain(&mut self, est: &Estimate, t: f64, stance: &[bool; 4], late: &[bool; 4]) {
+        let lowers = self.settings.late_foot_lowers_ground;
         let pts = self.contact_pts.get_or_insert(est.feet_w);
         for leg in 0..4 {
             if let Some(p) = self.early_touch[leg] {
                 pts[leg] = p;
-            } else if stance[leg] && self.touched[leg] {
+            } else if (stance[leg] && self.touched[leg])
+                || (lowers && late[leg] && est.feet_w[leg].z < pts[leg].z)
+            {
+                // On the ground, or searching below the corner's last sample.
                 pts[leg] = est.feet_w[leg];
             }
         }
@@ -550,7 +554,7 @@ impl Locomotion {
         let n_stance = stance.iter().filter(|s| **s).count().max(1) as f64;
         let dt = self.settings.mpc.dt_s;
         let horizon_s = self.settings.mpc.horizon as f64 * dt;
-        self.update_terrain(est, t, &stance);
+        self.update_terrain(est, t, &stance, &late.map(|l| l.is_some()));
         let ground = self.ground(est, &stance).height_at(est.com.xy());
         let dpa = self.delta_pa(est, arm, ground);
         let vel_z = self.vertical_velocity(est, cmd);
@@ -829,6 +833,49 @@ mod tests {
         assert_eq!(height([2, 3], 0.08, fl).0, settings.swing_height_m);
         // A step far higher than the hip allows still lifts the foot the minimum.
         assert_eq!(height([2, 3], 0.3, rl).0, MIN_SWING_HEIGHT_M);
+    }
+
+    /// With `late_foot_lowers_ground`, a hind foot still searching 8 cm below its lift-off after
+    /// its scheduled touch-down lowers the ground estimate under the robot (the four corners'
+    /// mean by 2 cm, at once); without it the estimate keeps the lift-off sample.
+    #[test]
+    fn a_late_foot_lowers_the_ground_estimate_only_with_the_setting() {
+        let robot = RobotDescription::aliengo();
+        let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
+        let rl = 2;
+        let ground_when_late = |lowers: bool| {
+            let settings = WalkSettings {
+                touchdown_search_m: 0.1,
+                late_foot_lowers_ground: lowers,
+                ..WalkSettings::default()
+            };
+            let mut loco = Locomotion::new(model.clone(), settings, true);
+            let mut lifted = false;
+            for i in 0..3000 {
+                let t = i as f64 * 0.002;
+                let mut est = standing_estimate(&robot, &model, t);
+                lifted |= matches!(loco.clock.phase(rl), LegPhase::Swing { .. });
+                if lifted {
+                    // In the air since its lift-off, and below where it lifted off.
+                    est.contact[rl] = false;
+                    est.feet_w[rl].z -= 0.08;
+                }
+                let _ = loco.torques(&est, t, [0.1, 0.0, 0.0], None);
+                if loco.clock.late(t)[rl].is_some_and(|into| into > 0.02) {
+                    let stance = [true; 4];
+                    return (
+                        loco.ground(&est, &stance).height_at(est.com.xy()),
+                        loco.ground_z(&standing_estimate(&robot, &model, t), &stance),
+                    );
+                }
+            }
+            panic!("the hind foot never searched late");
+        };
+        let (kept, level) = ground_when_late(false);
+        assert!((kept - level).abs() < 1e-9, "{kept} vs {level}");
+        let (lowered, _) = ground_when_late(true);
+        let drop = level - lowered;
+        assert!((0.015..0.03).contains(&drop), "dropped by {drop} m");
     }
 
     /// The swing feed-forward acts only when the settings ask for it and the dynamics are given;

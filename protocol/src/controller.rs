@@ -52,6 +52,12 @@ pub struct WalkSettings {
     /// While a foot searches for the ground after its scheduled touch-down, the gait holds the
     /// next lift-off (at most the search's 0.5 s) instead of lifting another leg on schedule.
     pub late_foot_holds_gait: bool,
+    /// A foot searching below its last ground sample (late, stepping down off an edge) is the
+    /// ground estimate's sample of its corner: the ground there is at most where the foot is.
+    /// The plane then drops and tilts towards it, and the trunk with it, so that a front leg
+    /// stepping down 13 cm reaches the lower pallet (RESULTS.md). False: the corner keeps the
+    /// sample of its lift-off until the foot lands.
+    pub late_foot_lowers_ground: bool,
     /// Follow the ground plane estimated from the feet: trunk height above the plane, trunk
     /// roll/pitch parallel to it, and eq. (3)'s V_z along its inclination (false: flat ground).
     pub terrain_following: bool,
@@ -93,6 +99,7 @@ impl Default for WalkSettings {
             swing_xy_delay: 0.0,
             touchdown_search_m: 0.0,
             late_foot_holds_gait: false,
+            late_foot_lowers_ground: false,
             terrain_following: true,
             terrain_attitude_gain: 0.5,
             body_height_m: 0.33,
@@ -147,6 +154,12 @@ pub struct MpcSettings {
     pub w_slack_quadratic: f64,
     /// Largest normal force per foot, as a fraction of m·g.
     pub f_max_fraction_of_weight: f64,
+    /// Largest sum of the normal forces of one stage, as a fraction of the load the feet carry
+    /// (m·g minus the arm's vertical force, eq. (15)'s denominator). With a front foot still
+    /// searching below an edge and the CoM on the diagonal of the other three, the MPC pushed
+    /// both diagonal feet to the per-foot bound for the moment and launched the trunk 15 cm
+    /// (RESULTS.md). None: no bound beyond the per-foot one.
+    pub total_normal_force_max_fraction: Option<f64>,
     /// Keep the forces of the feet on the ground now within the joint torque limits
     /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
     pub torque_limits: bool,
@@ -174,6 +187,7 @@ impl Default for MpcSettings {
             w_slack_linear: 100.0,
             w_slack_quadratic: 1.0,
             f_max_fraction_of_weight: 1.0,
+            total_normal_force_max_fraction: None,
             torque_limits: false,
             tolerance: 1e-6,
             max_iterations: 60,

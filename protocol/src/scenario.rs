@@ -779,6 +779,14 @@ impl Scenario {
                 ));
             }
         }
+        if let Some(c) = w.mpc.total_normal_force_max_fraction {
+            if !(c.is_finite() && c >= 1.0) {
+                return Err(invalid(
+                    "controller.walk.mpc.total_normal_force_max_fraction",
+                    format!("{c} (a fraction of the load, must be >= 1)"),
+                ));
+            }
+        }
         positive("controller.walk.max_accel_m_s2", w.max_accel_m_s2)?;
         positive(
             "controller.walk.max_yaw_accel_rad_s2",
@@ -1002,6 +1010,12 @@ start = { x_m = -1.2 }
                 "{BASE}[controller.walk.mpc]\nfoothold_max_inward_m = -0.01\n"
             )),
             "controller.walk.mpc.foothold_max_inward_m"
+        );
+        assert_eq!(
+            field_of(&format!(
+                "{BASE}[controller.walk.mpc]\ntotal_normal_force_max_fraction = 0.9\n"
+            )),
+            "controller.walk.mpc.total_normal_force_max_fraction"
         );
         assert_eq!(
             field_of(&format!(

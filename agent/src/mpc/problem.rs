@@ -126,6 +126,9 @@ impl Layout {
         if settings.torque_limits {
             n_ineq += 6 * torque_limited_stages(contacts, stance_now).count();
         }
+        if settings.total_normal_force_max_fraction.is_some() {
+            n_ineq += contacts.iter().filter(|c| c.contains(&true)).count();
+        }
         Self {
             n_y,
             contacts: contacts.to_vec(),
@@ -497,6 +500,20 @@ pub fn assemble(
                     row += 1;
                 }
             }
+        }
+    }
+    // ---- The stage's load: Σ f_z ≤ c (m g − f⁰_z), eq. (15)'s denominator ----
+    if let Some(c) = s.total_normal_force_max_fraction {
+        for k in 0..n_y {
+            let stance: Vec<usize> = layout.force_var[k].iter().flatten().copied().collect();
+            if stance.is_empty() {
+                continue;
+            }
+            for fv in stance {
+                a.push((row, fv + 2, 1.0));
+            }
+            b[row] = c * den;
+            row += 1;
         }
     }
     debug_assert_eq!(row, layout.n_eq + layout.n_ineq);

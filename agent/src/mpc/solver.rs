@@ -325,6 +325,41 @@ mod tests {
         assert!(fz > 0.8 * body.mass_kg * 9.81, "{fz} N");
     }
 
+    /// A trunk sinking at 0.5 m/s makes the free plan push with more than 1.3 m·g at its first
+    /// stage; with `total_normal_force_max_fraction = 1.1` no stage's normal forces sum to more
+    /// than 1.1 m·g, and the first still carries the weight.
+    #[test]
+    fn the_normal_force_sum_bound_caps_every_stage() {
+        let mut w = Walking::new();
+        let (body, settings) = (w.body.clone(), w.settings.clone());
+        let mut input = w.input_at(1.3);
+        input.x0.v.z = -0.5;
+        let weight = body.mass_kg * 9.81;
+        let sums = |plan: &MpcPlan| -> Vec<f64> {
+            plan.forces
+                .iter()
+                .map(|f| f.iter().map(|f| f.z).sum())
+                .collect()
+        };
+        let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
+        assert_eq!(free.status, MpcStatus::Solved);
+        let first = sums(&free)[0];
+        assert!(first > 1.3 * weight, "{first} N of {weight} N");
+        let capped = MpcSettings {
+            total_normal_force_max_fraction: Some(1.1),
+            ..settings.mpc.clone()
+        };
+        let plan = Mpc::new(w.loco.mpc_model(), capped).solve(&input);
+        assert_eq!(plan.status, MpcStatus::Solved);
+        let got = sums(&plan);
+        assert!(
+            got.iter().all(|s| *s <= 1.1 * weight + 1e-3),
+            "{got:?} against {}",
+            1.1 * weight
+        );
+        assert!(got[0] > 1.05 * weight, "{} N", got[0]);
+    }
+
     /// How far each landing of `plan` moved its foothold inwards (towards the trunk's
     /// centreline, heading +x) from eq. (1)–(4)'s, for the legs landing inside the horizon.
     fn inward_moves(input: &MpcInput, plan: &MpcPlan) -> Vec<f64> {
