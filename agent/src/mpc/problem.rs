@@ -504,12 +504,11 @@ pub fn assemble(
     }
     // ---- The stage's load: Σ f_z ≤ c (m g − f⁰_z), eq. (15)'s denominator ----
     if let Some(c) = s.total_normal_force_max_fraction {
-        for k in 0..n_y {
-            let stance: Vec<usize> = layout.force_var[k].iter().flatten().copied().collect();
-            if stance.is_empty() {
+        for forces in &layout.force_var {
+            if forces.iter().all(Option::is_none) {
                 continue;
             }
-            for fv in stance {
+            for fv in forces.iter().flatten() {
                 a.push((row, fv + 2, 1.0));
             }
             b[row] = c * den;
