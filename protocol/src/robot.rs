@@ -229,7 +229,10 @@ pub struct ArmDescription {
     pub stiffness_nm_per_rad: [f64; 3],
     /// Table II joint damping (joint 3: shaft only).
     pub damping_nm_s_per_rad: [f64; 3],
-    /// Joint positions at the springs' equilibrium length, q_a0 of eq. (7).
+    /// Joint positions at the springs' equilibrium length, q_a0 of eq. (7). Joint 3 at 0 is the
+    /// antagonistic pair (stiff neutral, Sec. II); a positive joint-3 reference is the
+    /// asymmetric single spring, whose pre-torque k₃ q₃₀ at q₃ = 0 turns the third link back
+    /// towards its own trunk (against a rope's pull) and so lifts a rope-carried payload.
     pub spring_ref_rad: [f64; 3],
     /// Joint ranges (min, max).
     pub joint_range_rad: [[f64; 2]; 3],
@@ -318,6 +321,14 @@ impl ArmDescription {
                 return Err((
                     format!("{prefix}.stiffness_nm_per_rad[{i}]"),
                     format!("{v} (must be > 0)"),
+                ));
+            }
+        }
+        for (i, v) in self.spring_ref_rad.iter().enumerate() {
+            if !v.is_finite() {
+                return Err((
+                    format!("{prefix}.spring_ref_rad[{i}]"),
+                    format!("{v} (must be finite)"),
                 ));
             }
         }

@@ -996,6 +996,10 @@ start = { x_m = -1.2 }
             "arm.segment_m[2]"
         );
         assert_eq!(
+            field_of(&format!("{BASE}[arm]\nspring_ref_rad = [0.0, -0.5, nan]\n")),
+            "arm.spring_ref_rad[2]"
+        );
+        assert_eq!(
             field_of(&format!("{BASE}[terrain]\nkind = \"rocks\"\nstart_x_m = 1.0\nlength_m = 2.0\nmax_height_m = 0.5\n")),
             "terrain.max_height_m"
         );

@@ -281,3 +281,38 @@ fn a_tensioned_bar_rings_faster_as_the_lean_and_the_tension_stiffen_its_links() 
         "period {period:.3} s vs untensioned {untensioned:.3} s"
     );
 }
+
+/// Joint 3's asymmetric spring (paper Sec. II: one spring instead of the antagonistic pair, a
+/// pre-torque "useful to control the payload height from the ground when the payload is carried
+/// using ropes"), modelled as a spring reference q₃₀ > 0: at q₃ = 0 the spring turns the third
+/// link back towards its own trunk with k₃ q₃₀. Standing 1.6 m apart, the pair's links then
+/// resist the ropes' inward pull, the hooks stay further apart, the ropes are tauter and the
+/// payload hangs higher.
+#[test]
+fn joint_three_pre_torque_lifts_the_rope_payload() {
+    let rope = "kind = \"rope\"\nmass_kg = 2.0\nrope_length_m = 0.3";
+    let hang = |extra: &str| {
+        let s = pair(&format!("{rope}\n{extra}"));
+        let mut w = World::new(&s).unwrap();
+        stand_for(&mut w, &s, 3.0);
+        let q3: Vec<f64> = (0..2).map(|i| w.sensor_frame(i, 0).arm_q_rad[2]).collect();
+        (w.payload_state().unwrap(), q3)
+    };
+    let (free, q_free) = hang("");
+    let (pre, q_pre) = hang("[arm]\nspring_ref_rad = [0.0, -0.5, 1.2]");
+    println!(
+        "payload bottom {:.3} m → {:.3} m; q3 {q_free:.3?} → {q_pre:.3?}",
+        free.bottom_z_m, pre.bottom_z_m
+    );
+    assert!(
+        !free.touching_ground && !pre.touching_ground,
+        "{free:?} {pre:?}"
+    );
+    for i in 0..2 {
+        assert!(q_pre[i] > q_free[i] + 0.1, "{q_free:?} → {q_pre:?}");
+    }
+    assert!(
+        pre.bottom_z_m > free.bottom_z_m + 0.03,
+        "{free:?} → {pre:?}"
+    );
+}
