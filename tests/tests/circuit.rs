@@ -6,10 +6,9 @@
 //! complete by the sim-server, nobody falls, ZMP inside on ≥ 99 % of ticks for each robot, no
 //! missed tick, no MPC failure, the leader reaching every waypoint from its own reported pose
 //! with no feedback gap, and the follower's agent reading only its own robot's keys.
-//! With joint 3's pre-torqued spring (RESULTS.md item 24) the rope payload never touches the
-//! ground or a pallet, and keeps ≥ 4.5 cm of clearance everywhere (asserted; measured 7.0 cm over
-//! the pallets and 4.7 cm elsewhere). The 5 cm is not met: 4.7 cm while the follower
-//! steps off the last pallet.
+//! With joint 3's pre-torqued spring and the gait holding for a late foot (RESULTS.md item 24)
+//! the rope payload never touches the ground or a pallet and keeps the issue's ≥ 5 cm of
+//! clearance everywhere (asserted; measured 6.3 cm at its lowest).
 //!
 //! `rr-rigid` walks without a touch-down search (each swing ends on its predicted foothold),
 //! keeps its feet's planned forces within the joint torque limits (`torque_limits`) and guards
@@ -61,7 +60,7 @@ fn rr_rope_completes_the_circuit() {
     let (m, out) = run_shipped("rr-rope.toml", "circuit-rr-rope", &[]);
     assert_completed(&m, &out);
 
-    // Never on the ground or a pallet, and at least 4.5 cm above whatever is beneath it (every
+    // Never on the ground or a pallet, and at least 5 cm above whatever is beneath it (every
     // tick, from the metrics; where, from the 50 Hz payload series).
     assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
     let lowest = f(&m["payload"], "min_clearance_m");
@@ -74,7 +73,7 @@ fn rr_rope_completes_the_circuit() {
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .unwrap();
     assert!(
-        lowest >= 0.045,
+        lowest >= 0.05,
         "payload clearance down to {lowest} m (near x {} m)",
         at.1
     );
