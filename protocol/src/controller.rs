@@ -54,9 +54,9 @@ pub struct WalkSettings {
     pub late_foot_holds_gait: bool,
     /// A foot searching below its last ground sample (late, stepping down off an edge) is the
     /// ground estimate's sample of its corner: the ground there is at most where the foot is.
-    /// The plane then drops and tilts towards it, and the trunk with it, so that a front leg
-    /// stepping down 13 cm reaches the lower pallet (RESULTS.md). False: the corner keeps the
-    /// sample of its lift-off until the foot lands.
+    /// The plane then drops and tilts towards it, and the trunk with it, meant to let a front leg
+    /// stepping down 13 cm reach the lower pallet (measured on hr-rigid, not kept: RESULTS.md
+    /// item 23). False: the corner keeps the sample of its lift-off until the foot lands.
     pub late_foot_lowers_ground: bool,
     /// Follow the ground plane estimated from the feet: trunk height above the plane, trunk
     /// roll/pitch parallel to it, and eq. (3)'s V_z along its inclination (false: flat ground).
@@ -158,7 +158,8 @@ pub struct MpcSettings {
     /// (m·g minus the arm's vertical force, eq. (15)'s denominator). With a front foot still
     /// searching below an edge and the CoM on the diagonal of the other three, the MPC pushed
     /// both diagonal feet to the per-foot bound for the moment and launched the trunk 15 cm
-    /// (RESULTS.md). None: no bound beyond the per-foot one.
+    /// (measured on hr-rigid, not kept: RESULTS.md item 23). None: no bound beyond the per-foot
+    /// one.
     pub total_normal_force_max_fraction: Option<f64>,
     /// Keep the forces of the feet on the ground now within the joint torque limits
     /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
