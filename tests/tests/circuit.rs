@@ -6,9 +6,10 @@
 //! complete by the sim-server, nobody falls, ZMP inside on ≥ 99 % of ticks for each robot, no
 //! missed tick, no MPC failure, the leader reaching every waypoint from its own reported pose
 //! with no feedback gap, and the follower's agent reading only its own robot's keys.
-//! With joint 3's pre-torqued spring and the gait holding for a late foot (RESULTS.md item 24)
-//! the rope payload never touches the ground or a pallet and keeps the issue's ≥ 5 cm of
-//! clearance everywhere (asserted; measured 6.3 cm at its lowest).
+//! With joint 3's pre-torqued spring (RESULTS.md item 24) and rr-rigid's blind stepping (item 25:
+//! no touch-down search, the wide stance, the torque rows, the thigh guard) the rope payload
+//! never touches the ground or a pallet and keeps the issue's ≥ 5 cm of clearance everywhere
+//! (asserted; measured 6.9 cm at its lowest), at all nine leader start delays measured.
 //!
 //! `rr-rigid` walks without a touch-down search (each swing ends on its predicted foothold),
 //! keeps its feet's planned forces within the joint torque limits (`torque_limits`) and guards
