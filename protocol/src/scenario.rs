@@ -779,6 +779,14 @@ impl Scenario {
                 ));
             }
         }
+        if let Some(c) = w.mpc.total_normal_force_min_fraction {
+            if !(c.is_finite() && c > 0.0 && c <= 1.0) {
+                return Err(invalid(
+                    "controller.walk.mpc.total_normal_force_min_fraction",
+                    format!("{c} (a fraction of the load, must be in (0, 1])"),
+                ));
+            }
+        }
         if let Some(c) = w.mpc.total_normal_force_max_fraction {
             if !(c.is_finite() && c >= 1.0) {
                 return Err(invalid(
@@ -1021,6 +1029,14 @@ start = { x_m = -1.2 }
             )),
             "controller.walk.mpc.total_normal_force_max_fraction"
         );
+        for bad in ["0.0", "1.2"] {
+            assert_eq!(
+                field_of(&format!(
+                    "{BASE}[controller.walk.mpc]\ntotal_normal_force_min_fraction = {bad}\n"
+                )),
+                "controller.walk.mpc.total_normal_force_min_fraction"
+            );
+        }
         assert_eq!(
             field_of(&format!(
                 "{BASE}[controller.walk]\nterrain_attitude_gain = 1.5\n"

@@ -17,9 +17,9 @@
 //! cleanly at all nine leader start delays measured (RESULTS.md item 22); without the guard, at
 //! the shipped 3.0 s the bar grazed the top pallet on 5 ticks, which the second test would
 //! catch: the same checks, the payload never on the ground, and the paper's force signs on the
-//! whole circuit. `hr-rigid` searches for the ground and holds the gait while a foot searches
-//! (`late_foot_holds_gait`); it completes at five start delays of nine, the shipped 3.0 s among
-//! them; the third test runs it as shipped.
+//! whole circuit. `hr-rigid` walks the same way and puts a floor under its plan's normal forces
+//! (`total_normal_force_min_fraction`, RESULTS.md item 26); it completes cleanly at six start
+//! delays of nine, the shipped 3.0 s among them; the third test runs it as shipped.
 
 use pacc_tests::{
     agent_subscriptions, assert_carried_cleanly, log, num as f, read_csv, robots, run_shipped,
@@ -111,10 +111,10 @@ fn gait_held_rows(out: &Path, id: u16) -> usize {
         .count()
 }
 
-/// hr-rigid as shipped (the leader's start at 3.0 s, the gait held for late feet): the robot,
-/// guided only by its arm, carries the bar behind the simulated human round the whole circuit
-/// with no fall, the bar never on the ground, its mean longitudinal force positive (measured
-/// +15.1 N), and its agent reading only its own keys.
+/// hr-rigid as shipped (the leader's start at 3.0 s): the robot, guided only by its arm,
+/// carries the bar behind the simulated human round the whole circuit with no fall, the bar
+/// never on the ground, its mean longitudinal force positive (measured +13.9 N), and its agent
+/// reading only its own keys.
 #[test]
 fn hr_rigid_completes_the_circuit() {
     let (m, out) = run_shipped("hr-rigid.toml", "circuit-hr-rigid", &[]);
@@ -127,10 +127,11 @@ fn hr_rigid_completes_the_circuit() {
     assert!(f(robot, "yaw_change_rad").abs() > 2.5, "{robot}");
     assert!(f(robot, "fx_mean_n") > 0.0, "{robot}");
     assert_eq!(m["payload"]["touched_ground"], false, "{}", m["payload"]);
-    // The hold was used: some foot was late and the gait waited for it.
-    let held = gait_held_rows(&out, 0);
-    assert!(held > 0, "the gait was never held");
-    println!("gait held on {held} telemetry rows");
+    assert_eq!(
+        gait_held_rows(&out, 0),
+        0,
+        "the gait was held without a search"
+    );
     let subs = agent_subscriptions(&out, 0);
     assert!(
         subs.iter()

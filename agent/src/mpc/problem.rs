@@ -129,6 +129,12 @@ impl Layout {
         if settings.total_normal_force_max_fraction.is_some() {
             n_ineq += contacts.iter().filter(|c| c.contains(&true)).count();
         }
+        if settings.total_normal_force_min_fraction.is_some() {
+            n_ineq += contacts
+                .iter()
+                .filter(|c| min_load_bound_applies(c))
+                .count();
+        }
         Self {
             n_y,
             contacts: contacts.to_vec(),
@@ -173,6 +179,13 @@ pub fn torque_limited_stages(
                 .enumerate()
                 .map(move |(k, _)| (k, leg))
         })
+}
+
+/// Whether a stage with contacts `c` gets the lower bound on its normal forces
+/// (`total_normal_force_min_fraction`): at least two feet stand (one foot alone cannot carry
+/// the load without tipping the trunk).
+fn min_load_bound_applies(c: &[bool; 4]) -> bool {
+    c.iter().filter(|s| **s).count() >= 2
 }
 
 /// Assembled QP data in triplet form (A) and dense vectors, reused between solves.
@@ -512,6 +525,19 @@ pub fn assemble(
                 a.push((row, fv + 2, 1.0));
             }
             b[row] = c * den;
+            row += 1;
+        }
+    }
+    // ---- …and Σ f_z ≥ c (m g − f⁰_z) on stages with at least two stance feet ----
+    if let Some(c) = s.total_normal_force_min_fraction {
+        for (k, forces) in layout.force_var.iter().enumerate() {
+            if !min_load_bound_applies(&layout.contacts[k]) {
+                continue;
+            }
+            for fv in forces.iter().flatten() {
+                a.push((row, fv + 2, -1.0));
+            }
+            b[row] = -c * den;
             row += 1;
         }
     }

@@ -325,16 +325,17 @@ mod tests {
         assert!(fz > 0.8 * body.mass_kg * 9.81, "{fz} N");
     }
 
-    /// A trunk sinking at 0.5 m/s makes the free plan push with more than 1.3 m·g at its first
-    /// stage; with `total_normal_force_max_fraction = 1.1` no stage's normal forces sum to more
-    /// than 1.1 m·g, and the first still carries the weight.
-    #[test]
-    fn the_normal_force_sum_bound_caps_every_stage() {
+    /// The walking plan at t = 1.3 s with the trunk moving vertically at `v_z`, solved free and
+    /// with `bounded` settings: the weight m·g and each plan's per-stage normal-force sums, and
+    /// the bounded plan's contacts.
+    fn normal_force_sums(
+        v_z: f64,
+        bounded: impl Fn(MpcSettings) -> MpcSettings,
+    ) -> (f64, Vec<f64>, Vec<f64>, Vec<[bool; 4]>) {
         let mut w = Walking::new();
         let (body, settings) = (w.body.clone(), w.settings.clone());
         let mut input = w.input_at(1.3);
-        input.x0.v.z = -0.5;
-        let weight = body.mass_kg * 9.81;
+        input.x0.v.z = v_z;
         let sums = |plan: &MpcPlan| -> Vec<f64> {
             plan.forces
                 .iter()
@@ -343,21 +344,45 @@ mod tests {
         };
         let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
         assert_eq!(free.status, MpcStatus::Solved);
-        let first = sums(&free)[0];
-        assert!(first > 1.3 * weight, "{first} N of {weight} N");
-        let capped = MpcSettings {
-            total_normal_force_max_fraction: Some(1.1),
-            ..settings.mpc.clone()
-        };
-        let plan = Mpc::new(w.loco.mpc_model(), capped).solve(&input);
+        let plan = Mpc::new(w.loco.mpc_model(), bounded(settings.mpc.clone())).solve(&input);
         assert_eq!(plan.status, MpcStatus::Solved);
-        let got = sums(&plan);
+        (body.mass_kg * 9.81, sums(&free), sums(&plan), plan.contacts)
+    }
+
+    /// A trunk sinking at 0.5 m/s makes the free plan push with more than 1.3 m·g at its first
+    /// stage; with `total_normal_force_max_fraction = 1.1` no stage's normal forces sum to more
+    /// than 1.1 m·g, and the first still carries the weight.
+    #[test]
+    fn the_normal_force_sum_bound_caps_every_stage() {
+        let (weight, free, got, _) = normal_force_sums(-0.5, |s| MpcSettings {
+            total_normal_force_max_fraction: Some(1.1),
+            ..s
+        });
+        assert!(free[0] > 1.3 * weight, "{} N of {weight} N", free[0]);
         assert!(
             got.iter().all(|s| *s <= 1.1 * weight + 1e-3),
             "{got:?} against {}",
             1.1 * weight
         );
         assert!(got[0] > 1.05 * weight, "{} N", got[0]);
+    }
+
+    /// A trunk rising at 0.5 m/s makes the free plan carry less than 0.7 m·g at its first stage
+    /// (it lets the trunk decelerate under gravity); with `total_normal_force_min_fraction =
+    /// 0.9` no stage with two or more stance feet carries less than 0.9 m·g.
+    #[test]
+    fn the_normal_force_floor_holds_every_stage_up() {
+        let (weight, free, got, contacts) = normal_force_sums(0.5, |s| MpcSettings {
+            total_normal_force_min_fraction: Some(0.9),
+            ..s
+        });
+        assert!(free[0] < 0.7 * weight, "{} N of {weight} N", free[0]);
+        for (k, sum) in got.iter().enumerate() {
+            if contacts[k].iter().filter(|c| **c).count() >= 2 {
+                assert!(*sum >= 0.9 * weight - 1e-3, "stage {k}: {got:?}");
+            }
+        }
+        assert!(got[0] < 0.95 * weight, "{} N", got[0]);
     }
 
     /// How far each landing of `plan` moved its foothold inwards (towards the trunk's
