@@ -163,10 +163,11 @@ pub struct MpcSettings {
     pub total_normal_force_max_fraction: Option<f64>,
     /// Smallest sum of the normal forces of a stage with at least two stance feet, as a
     /// fraction of the same load. Descending the last pallet on three feet, the hr-rigid
-    /// follower's plan (with the torque rows) kept its first stage's feet at 105–150 N of the
-    /// ≈ 285 N load, holding the ZMP in with the horizontal forces at the friction limit, and
+    /// follower's plan (with the torque rows) kept its first stage's feet at 105–153 N of the
+    /// ≈ 275 N load, holding the ZMP in with the horizontal forces at the friction limit, and
     /// put the weight on the next stage instead, re-planning the same at every solve: the trunk
-    /// sank 20 cm in 0.4 s (RESULTS.md item 25). None: no bound.
+    /// sank 20 cm in 0.35 s (RESULTS.md item 26; kept in `hr-rigid.toml` at 0.8). None: no
+    /// bound.
     pub total_normal_force_min_fraction: Option<f64>,
     /// Keep the forces of the feet on the ground now within the joint torque limits
     /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
