@@ -9,7 +9,7 @@
 //! whatever decodes, so its keys get only envelope variants (none of which decodes), never a
 //! decodable message with bad values that would end up in the recording.
 
-use crate::net::ZenohArgs;
+use pacc_runtime::net::ZenohArgs;
 use anyhow::Result;
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};

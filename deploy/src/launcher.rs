@@ -9,8 +9,8 @@
 //! every process uses that file instead.
 
 use crate::metrics::{Metrics, ProcessOutcome};
-use crate::net::ZenohArgs;
-use crate::process::{BadMessages, Shutdown};
+use pacc_runtime::net::ZenohArgs;
+use pacc_runtime::process::{BadMessages, Shutdown};
 use crate::recorder::Recorder;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
@@ -234,7 +234,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             let (port, session) = match args.port {
                 Some(p) => (p, listen_on(p).open()?),
                 // Another process may take a picked port first: pick again.
-                None => crate::net::open_on_a_free_port(crate::net::free_loopback_port, |p| {
+                None => pacc_runtime::net::open_on_a_free_port(pacc_runtime::net::free_loopback_port, |p| {
                     listen_on(p).open()
                 })?,
             };

@@ -1,11 +1,10 @@
 //! # pacc-deploy
 //!
-//! Plumbing shared by every PACC binary, and the `pacc` launcher.
+//! The `pacc` application, on top of every other crate: the launcher, sweeps, the recorder, plots,
+//! metrics, bad-input injection and the router. What the processes themselves need at run time
+//! (Zenoh arguments, logging, shutdown) is in `pacc-runtime`.
 //!
 //! ## Layout
-//! - [`net`]: the Zenoh arguments every binary takes (`--zenoh-config`, `--mode`, `--connect`,
-//!   `--listen`, `--no-multicast`) and opening a session from them.
-//! - [`process`]: logging to stderr and a shutdown flag raised by Ctrl-C / SIGTERM.
 //! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
 //!   separate OS processes, records their reports and writes `metrics.json`.
 //! - [`analysis`]: force mean and dominant period (the pendulum check).
@@ -24,9 +23,7 @@ pub mod analysis;
 pub mod inject;
 pub mod launcher;
 pub mod metrics;
-pub mod net;
 pub mod plots;
-pub mod process;
 pub mod recorder;
 pub mod router;
 pub mod sweep;

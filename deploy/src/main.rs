@@ -2,7 +2,7 @@
 use clap::{Parser, Subcommand};
 use pacc_deploy::inject::{self, InjectArgs};
 use pacc_deploy::launcher::{run, RunArgs};
-use pacc_deploy::process::{init_logging, Shutdown};
+use pacc_runtime::process::{init_logging, Shutdown};
 use pacc_deploy::router::{self, RouterArgs};
 use pacc_deploy::sweep::{self, SweepArgs};
 use std::process::ExitCode;

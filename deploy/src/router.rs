@@ -7,7 +7,7 @@
 //! `tcp/0.0.0.0:7447` unless a `--zenoh-config` file or `--listen` says otherwise, logs its
 //! Zenoh id and listening endpoints, and runs until Ctrl-C / SIGTERM.
 
-use crate::process::Shutdown;
+use pacc_runtime::process::Shutdown;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::time::Duration;

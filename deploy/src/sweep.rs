@@ -10,7 +10,7 @@
 
 use crate::launcher::{self, LaunchOptions, RunArgs};
 use crate::metrics::Metrics;
-use crate::process::Shutdown;
+use pacc_runtime::process::Shutdown;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::scenario::{Role, Scenario};
 use serde::{Deserialize, Serialize};

@@ -1,8 +1,8 @@
 //! `pacc-leader`: publishes the operator's velocity commands as tick windows.
 use anyhow::{Context, Result};
 use clap::Parser;
-use pacc_deploy::net::ZenohArgs;
-use pacc_deploy::process::{init_logging, BadMessages, Shutdown};
+use pacc_runtime::net::ZenohArgs;
+use pacc_runtime::process::{init_logging, BadMessages, Shutdown};
 use pacc_leader::feedback::FeedbackPlan;
 use pacc_leader::script::Script;
 use pacc_leader::teleop::apply_keys;

@@ -4,7 +4,7 @@
 use crate::stats::{rpy, StatsAccumulator};
 use crate::world::World;
 use anyhow::{Context, Result};
-use pacc_deploy::process::{BadMessages, Shutdown};
+use pacc_runtime::process::{BadMessages, Shutdown};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};

@@ -6,7 +6,7 @@ use zenoh::Wait;
 
 /// A free TCP port on loopback (bound then released).
 pub fn free_port() -> u16 {
-    pacc_deploy::net::free_loopback_port().expect("a free loopback port")
+    pacc_runtime::net::free_loopback_port().expect("a free loopback port")
 }
 
 /// Whether a sample put by `from` on `key` reaches a subscriber declared on `to` within 2 s.
