@@ -1,8 +1,8 @@
 //! # pacc-agent
 //!
 //! One robot's brain, as pure functions of what the robot senses and the time it is given: no
-//! async, no Zenoh, no MuJoCo in this library. The `pacc-agent` binary (`src/main.rs` and
-//! [`node`]'s plain data types) only moves messages between Zenoh and [`Agent`].
+//! async, no Zenoh, no MuJoCo in this library. The `pacc-agent` binary (package `pacc-agent-node`)
+//! only adapts Zenoh to [`process::run`]'s [`process::Bus`].
 //!
 //! ## Layout
 //! - [`geometry`]: rotations and frames, the one copy every module uses.
@@ -24,6 +24,8 @@
 //! - [`node`]: the agent's per-tick step: sensors in, joint command and telemetry out.
 //! - [`recovery`]: standing a robot up (rising first if it lies) when its agent joins a running
 //!   episode.
+//! - [`process`]: the agent process loop with its I/O injected (bus, clock, shutdown), and the
+//!   [`process::Supervisor`] deciding the robot's mode (rise, stand up, walk, stand fallback, safe).
 #![warn(missing_docs)]
 
 pub mod arm;
@@ -41,6 +43,7 @@ pub mod lowlevel;
 pub mod model;
 pub mod mpc;
 pub mod node;
+pub mod process;
 pub mod recovery;
 pub mod stand;
 pub mod swing;

@@ -1,9 +1,11 @@
 //! The agent's per-tick step, as plain data in and out: sensor frame → joint command, telemetry,
-//! and (every few ticks) the MPC request the binary carries to its solver thread.
+//! and (every few ticks) the MPC request the process loop carries to its solver thread. The tick
+//! is split in two ([`Agent::prepare`], [`Agent::act`]) so the supervisor decides between walking
+//! and the stand fallback.
 //!
 //! MPC timing is on the sim-time tick, so lockstep runs are deterministic: every
 //! `mpc_period_ticks` ticks the agent asks for a solve from the state of tick k, and the plan of
-//! tick k is installed before the step of tick k + `mpc_period_ticks` (in lockstep the binary
+//! tick k is installed before the step of tick k + `mpc_period_ticks` (in lockstep the loop
 //! waits for it there; in real time it installs whatever has arrived). The low-level step of
 //! the ticks in between never waits.
 //!
@@ -65,10 +67,43 @@ pub struct AgentStats {
     pub clipped_joint_ticks: u64,
 }
 
+impl AgentStats {
+    /// Adds `other`'s statistics (of a controller that is replaced or finished) to these.
+    pub fn absorb(&mut self, other: &AgentStats) {
+        self.solve_ms.extend_from_slice(&other.solve_ms);
+        self.mpc_failures += other.mpc_failures;
+        self.zmp_margins_m.extend_from_slice(&other.zmp_margins_m);
+        self.stand_fallback_ticks += other.stand_fallback_ticks;
+        self.clipped_joint_ticks += other.clipped_joint_ticks;
+    }
+}
+
 enum Controller {
     Stand(StandController),
     /// Walking, with the stand controller as the safe fallback when no MPC plan is usable.
     Walk(Box<Locomotion>, StandController),
+}
+
+/// Which controller answers a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Drive {
+    /// The stand controller of a standing scenario.
+    Stand,
+    /// The walking controller on its MPC plan.
+    Walk,
+    /// A walking scenario's stand controller, while no MPC plan is usable.
+    StandFallback,
+}
+
+/// The first half of a tick, between [`Agent::prepare`] and [`Agent::act`].
+pub struct Prepared {
+    est: Estimate,
+    wrench: Option<ArmWrench>,
+    theta_psi: (f64, f64),
+    cmd: [f64; 3],
+    mpc_request: Option<MpcRequest>,
+    /// Whether the walking controller has a usable plan (None: the stand controller).
+    pub plan_usable: Option<bool>,
 }
 
 /// One tick's output.
@@ -216,8 +251,10 @@ impl Agent {
         )
     }
 
-    /// One control tick.
-    pub fn step(&mut self, frame: &SensorFrame) -> StepOutput {
+    /// The first half of a control tick: the state estimate, the arm's force, the velocity
+    /// command and (every `mpc_period_ticks` ticks) the MPC request; then whether a plan is usable
+    /// (None for the stand controller). The supervisor picks the [`Drive`] from that.
+    pub fn prepare(&mut self, frame: &SensorFrame) -> Prepared {
         let est: Estimate = estimate(frame, &self.kin, &self.model);
         let wrench = self.arm_wrench(frame, &est);
         let (theta, psi) = self.arm.guidance_angles(frame.arm_q_rad, &est.rot);
@@ -231,10 +268,9 @@ impl Agent {
             }
         };
         let mut mpc_request = None;
-        let mut walk_diag: Option<WalkDiag> = None;
-        let (tau, name) = match &mut self.controller {
-            Controller::Stand(s) => (s.torques(frame), "stand"),
-            Controller::Walk(l, stand) => {
+        let plan_usable = match &mut self.controller {
+            Controller::Stand(_) => None,
+            Controller::Walk(l, _) => {
                 let period = l.settings().mpc_period_ticks;
                 if frame.tick.is_multiple_of(period) {
                     let input = l.mpc_input(&est, frame.sim_time_s, cmd, wrench.as_ref());
@@ -246,7 +282,35 @@ impl Agent {
                         input,
                     });
                 }
-                if !l.has_valid_plan(frame.sim_time_s) {
+                Some(l.has_valid_plan(frame.sim_time_s))
+            }
+        };
+        Prepared {
+            est,
+            wrench,
+            theta_psi: (theta, psi),
+            cmd,
+            mpc_request,
+            plan_usable,
+        }
+    }
+
+    /// The second half of a control tick: the torques of `drive` (a walking controller told
+    /// anything but [`Drive::Walk`] falls back to standing), the command and the telemetry.
+    pub fn act(&mut self, frame: &SensorFrame, prepared: Prepared, drive: Drive) -> StepOutput {
+        let Prepared {
+            est,
+            wrench,
+            theta_psi: (theta, psi),
+            cmd,
+            mpc_request,
+            ..
+        } = prepared;
+        let mut walk_diag: Option<WalkDiag> = None;
+        let (tau, name) = match &mut self.controller {
+            Controller::Stand(s) => (s.torques(frame), "stand"),
+            Controller::Walk(l, stand) => {
+                if drive != Drive::Walk {
                     self.stats.stand_fallback_ticks += 1;
                     (stand.torques(frame), "stand-fallback")
                 } else {

@@ -1,0 +1,189 @@
+//! The agent's Zenoh side: its own robot's keys only, plus the sim-server's liveliness (to
+//! notice a sim-server that went away and came back). Messages are decoded and validated here;
+//! the loop ([`pacc_agent::process::run`]) sees only [`Event`]s.
+
+use anyhow::Result;
+use pacc_agent::process::{Bus, BusError, Closed, Event};
+use pacc_protocol::keys::{Keys, RobotChannel};
+use pacc_protocol::messages::agent_to_sim::JointCommand;
+use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::report::{AgentReport, Telemetry};
+use pacc_protocol::messages::sim_to_agent::SimToAgent;
+use pacc_protocol::{decode, encode, RobotId};
+use pacc_runtime::process::BadMessages;
+use std::sync::mpsc;
+use std::time::Duration;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+/// How long the process lingers after the report, so it reaches its subscribers.
+const LINGER: Duration = Duration::from_millis(200);
+
+/// One agent's subscriptions, publishers and liveliness token on a Zenoh session.
+pub struct ZenohBus {
+    session: Session,
+    rx: mpsc::Receiver<Event>,
+    command: Publisher<'static>,
+    telemetry: Publisher<'static>,
+    report_key: String,
+    subscriptions: String,
+    bad: BadMessages,
+    _subscribers: [Subscriber<()>; 3],
+    _token: LivelinessToken,
+}
+
+fn zenoh_error(e: zenoh::Error) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+impl ZenohBus {
+    /// Declares robot `id`'s subscribers and publishers, and its liveliness token last.
+    pub fn open(session: Session, keys: &Keys, id: RobotId, lockstep: bool) -> Result<Self> {
+        let (tx, rx) = mpsc::channel::<Event>();
+        let sensors_key = keys.robot(id, RobotChannel::Sensors);
+        let txs = tx.clone();
+        let k = sensors_key.clone();
+        let sensors = session
+            .declare_subscriber(&sensors_key)
+            .callback(move |sample| {
+                let refused = |reason| Event::Refused {
+                    key: k.clone(),
+                    reason,
+                };
+                let ev = match decode::<SimToAgent>(&sample.payload().to_bytes()) {
+                    Err(e) => refused(e.to_string()),
+                    Ok(SimToAgent::Sensors(f)) if f.robot != id => {
+                        refused(format!("frame of robot {} on robot {id}'s key", f.robot))
+                    }
+                    Ok(SimToAgent::Sensors(f)) => match f.validate() {
+                        Err(e) => refused(e),
+                        Ok(()) => Event::Sim(SimToAgent::Sensors(f)),
+                    },
+                    Ok(other) => Event::Sim(other),
+                };
+                let _ = txs.send(ev);
+            })
+            .wait()
+            .map_err(zenoh_error)?;
+        let cmd_vel_key = keys.robot(id, RobotChannel::CmdVel);
+        let txv = tx.clone();
+        let k = cmd_vel_key.clone();
+        let cmd_vel = session
+            .declare_subscriber(&cmd_vel_key)
+            .callback(move |sample| {
+                let ev = match decode::<VelocityWindow>(&sample.payload().to_bytes()) {
+                    Err(e) => Event::Refused {
+                        key: k.clone(),
+                        reason: e.to_string(),
+                    },
+                    Ok(w) => match w.validate() {
+                        Err(reason) => Event::Refused {
+                            key: k.clone(),
+                            reason,
+                        },
+                        Ok(()) => Event::Window(w),
+                    },
+                };
+                let _ = txv.send(ev);
+            })
+            .wait()
+            .map_err(zenoh_error)?;
+        let sim_alive = session
+            .liveliness()
+            .declare_subscriber(keys.alive_sim())
+            .history(true)
+            .callback(move |sample| {
+                let _ = tx.send(Event::SimAlive(sample.kind() == SampleKind::Put));
+            })
+            .wait()
+            .map_err(zenoh_error)?;
+        // Lockstep must not lose a command; in real time only the latest one matters, and a
+        // command that cannot go out (a cut link) must not block the control loop.
+        let command_cc = if lockstep {
+            CongestionControl::Block
+        } else {
+            CongestionControl::Drop
+        };
+        let command = session
+            .declare_publisher(keys.robot(id, RobotChannel::Command))
+            .congestion_control(command_cc)
+            .wait()
+            .map_err(zenoh_error)?;
+        // A robot leader's waypoint loop runs on this telemetry: in lockstep it is not dropped.
+        let telemetry = session
+            .declare_publisher(keys.robot(id, RobotChannel::Telemetry))
+            .congestion_control(command_cc)
+            .wait()
+            .map_err(zenoh_error)?;
+        // Declared last: the sim-server starts stepping once it sees this token, so the
+        // subscribers above are in place by then.
+        let token = session
+            .liveliness()
+            .declare_token(keys.alive_agent(id))
+            .wait()
+            .map_err(zenoh_error)?;
+        Ok(Self {
+            rx,
+            command,
+            telemetry,
+            report_key: keys.robot(id, RobotChannel::Report),
+            // The complete list of what this process reads.
+            subscriptions: format!("{sensors_key} {cmd_vel_key} {}", keys.alive_sim()),
+            bad: BadMessages::default(),
+            _subscribers: [sensors, cmd_vel, sim_alive],
+            _token: token,
+            session,
+        })
+    }
+
+    /// The keys this process reads, for the log.
+    pub fn subscriptions(&self) -> &str {
+        &self.subscriptions
+    }
+
+    /// Lingers so the report reaches its subscribers, then closes the session.
+    pub fn close(self) {
+        std::thread::sleep(LINGER);
+        let _ = self.session.close().wait();
+    }
+}
+
+impl Bus for ZenohBus {
+    fn next(&mut self, timeout: Duration) -> Result<Option<Event>, Closed> {
+        match self.rx.recv_timeout(timeout) {
+            Ok(ev) => Ok(Some(ev)),
+            Err(mpsc::RecvTimeoutError::Timeout) => Ok(None),
+            Err(mpsc::RecvTimeoutError::Disconnected) => Err(Closed),
+        }
+    }
+
+    fn try_next(&mut self) -> Option<Event> {
+        self.rx.try_recv().ok()
+    }
+
+    fn put_command(&mut self, command: &JointCommand) -> Result<(), BusError> {
+        self.command
+            .put(encode(command))
+            .wait()
+            .map_err(|e| BusError(e.to_string()))
+    }
+
+    fn put_telemetry(&mut self, telemetry: &Telemetry) {
+        let _ = self.telemetry.put(encode(telemetry)).wait();
+    }
+
+    fn put_report(&mut self, report: &AgentReport) -> Result<(), BusError> {
+        self.session
+            .put(self.report_key.as_str(), encode(report))
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(|e| BusError(e.to_string()))
+    }
+
+    fn refused(&mut self, key: &str, reason: &str, _n: u64) {
+        self.bad.record(key, reason);
+    }
+}
