@@ -76,6 +76,8 @@ pub struct Outcome {
 }
 
 /// A sensor frame or the shutdown message, once the other events are handled.
+// Frames move by value once per tick; boxing them would only add an allocation.
+#[allow(clippy::large_enum_variant)]
 enum Sim {
     Frame(SensorFrame),
     Shutdown(String),
@@ -116,8 +118,7 @@ impl<B: Bus, C: Clock> Loop<'_, B, C> {
     /// only on silence: windows may keep coming from a leader the sim-server cannot reach).
     fn check_stale(&mut self, stale_after: Duration) {
         let stale_for = self.link.last_frame_at.map(|t| self.clock.since(t));
-        if self.sup.lockstep() || self.sup.is_safe() || !stale_for.is_some_and(|d| d > stale_after)
-        {
+        if self.sup.lockstep() || self.sup.is_safe() || stale_for.is_none_or(|d| d <= stale_after) {
             return;
         }
         self.sup.make_safe();

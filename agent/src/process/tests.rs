@@ -37,6 +37,7 @@ impl Clock for FakeClock {
 }
 
 /// One step of the script: an event arriving, or silence for a while.
+#[allow(clippy::large_enum_variant)]
 enum Item {
     Ev(Event),
     Silence(Duration),
