@@ -39,58 +39,53 @@ fn zenoh_error(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
+/// Subscribes to `key`, sending what `read` makes of each message (or why it refused it).
+fn subscribe(
+    session: &Session,
+    key: &str,
+    tx: mpsc::Sender<Event>,
+    read: impl Fn(&[u8]) -> Result<Event, String> + Send + Sync + 'static,
+) -> Result<Subscriber<()>> {
+    let k = key.to_string();
+    session
+        .declare_subscriber(key)
+        .callback(move |sample| {
+            let ev = read(&sample.payload().to_bytes()).unwrap_or_else(|reason| Event::Refused {
+                key: k.clone(),
+                reason,
+            });
+            let _ = tx.send(ev);
+        })
+        .wait()
+        .map_err(zenoh_error)
+}
+
 impl ZenohBus {
     /// Declares robot `id`'s subscribers and publishers, and its liveliness token last.
     pub fn open(session: Session, keys: &Keys, id: RobotId, lockstep: bool) -> Result<Self> {
         let (tx, rx) = mpsc::channel::<Event>();
         let sensors_key = keys.robot(id, RobotChannel::Sensors);
-        let txs = tx.clone();
-        let k = sensors_key.clone();
-        let sensors = session
-            .declare_subscriber(&sensors_key)
-            .callback(move |sample| {
-                let refused = |reason| Event::Refused {
-                    key: k.clone(),
-                    reason,
-                };
-                let ev = match decode::<SimToAgent>(&sample.payload().to_bytes()) {
-                    Err(e) => refused(e.to_string()),
-                    Ok(SimToAgent::Sensors(f)) if f.robot != id => {
-                        refused(format!("frame of robot {} on robot {id}'s key", f.robot))
-                    }
-                    Ok(SimToAgent::Sensors(f)) => match f.validate() {
-                        Err(e) => refused(e),
-                        Ok(()) => Event::Sim(SimToAgent::Sensors(f)),
-                    },
-                    Ok(other) => Event::Sim(other),
-                };
-                let _ = txs.send(ev);
-            })
-            .wait()
-            .map_err(zenoh_error)?;
+        let sensors = subscribe(
+            &session,
+            &sensors_key,
+            tx.clone(),
+            move |bytes| match decode::<SimToAgent>(bytes).map_err(|e| e.to_string())? {
+                SimToAgent::Sensors(f) if f.robot != id => {
+                    Err(format!("frame of robot {} on robot {id}'s key", f.robot))
+                }
+                SimToAgent::Sensors(f) => {
+                    f.validate()?;
+                    Ok(Event::Sim(SimToAgent::Sensors(f)))
+                }
+                other => Ok(Event::Sim(other)),
+            },
+        )?;
         let cmd_vel_key = keys.robot(id, RobotChannel::CmdVel);
-        let txv = tx.clone();
-        let k = cmd_vel_key.clone();
-        let cmd_vel = session
-            .declare_subscriber(&cmd_vel_key)
-            .callback(move |sample| {
-                let ev = match decode::<VelocityWindow>(&sample.payload().to_bytes()) {
-                    Err(e) => Event::Refused {
-                        key: k.clone(),
-                        reason: e.to_string(),
-                    },
-                    Ok(w) => match w.validate() {
-                        Err(reason) => Event::Refused {
-                            key: k.clone(),
-                            reason,
-                        },
-                        Ok(()) => Event::Window(w),
-                    },
-                };
-                let _ = txv.send(ev);
-            })
-            .wait()
-            .map_err(zenoh_error)?;
+        let cmd_vel = subscribe(&session, &cmd_vel_key, tx.clone(), |bytes| {
+            let w = decode::<VelocityWindow>(bytes).map_err(|e| e.to_string())?;
+            w.validate()?;
+            Ok(Event::Window(w))
+        })?;
         let sim_alive = session
             .liveliness()
             .declare_subscriber(keys.alive_sim())
