@@ -2,12 +2,10 @@
 //! one place. The loop hands it each sensor frame it answers; it returns what to send.
 //!
 //! ```text
-//!             join lying          rise over           stood up (or 4 s)
-//!   restart ─────────────▶ Rise ────────────▶ StandUp ─────────────────▶ Control
-//!      │                    ▲                    │                 (Walk ⇄ StandFallback,
-//!      │ join standing      └────────────────────┘                  or Stand)
-//!      └──────────────────────▶ StandUp    collapsed
-//!   any ──stale (real time)──▶ Safe ──frames back for 100 ms──▶ restart
+//! restart, joining lying ──▶ Rise ──2 s──▶ StandUp ──stood up (≥ 1 s) or 4 s──▶ Control
+//! restart, joining standing ──────────────▶ StandUp ──collapsed (or far from home at 4 s)──▶ Rise
+//! restart, not joining ──▶ Control: Walk ⇄ StandFallback (no usable plan), or Stand
+//! any mode ──real time, stale data──▶ Safe ──frames back for 100 ms──▶ restart
 //! ```
 
 use super::worker::MpcWorker;

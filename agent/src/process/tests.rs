@@ -51,6 +51,8 @@ struct FakeBus {
     telemetry: Vec<Telemetry>,
     report: Option<AgentReport>,
     refused: Vec<(String, u64)>,
+    /// Joint commands cannot be published.
+    cut: bool,
 }
 
 /// Each event takes this long to arrive.
@@ -65,6 +67,7 @@ impl FakeBus {
             telemetry: Vec::new(),
             report: None,
             refused: Vec::new(),
+            cut: false,
         }
     }
 
@@ -104,6 +107,9 @@ impl Bus for FakeBus {
         }
     }
     fn put_command(&mut self, command: &JointCommand) -> Result<(), BusError> {
+        if self.cut {
+            return Err(BusError("cut".into()));
+        }
         self.commands.push((self.clock.at.get(), command.clone()));
         Ok(())
     }
@@ -411,4 +417,19 @@ fn a_shutdown_request_stops_the_loop_and_the_report_is_published() {
     assert_eq!(out.reason, "interrupted");
     assert_eq!(bus.answers(), [(1, T), (2, T)]);
     assert_eq!(bus.report.expect("published").ticks_answered, 2);
+}
+
+#[test]
+fn a_command_that_cannot_be_published_ends_the_loop_with_an_error_and_no_report() {
+    let s = scenario("stand", "lockstep");
+    let clock = FakeClock::new();
+    let mut bus = FakeBus::new(&clock, vec![window(0, 100), at(&s, 1), shutdown("done")]);
+    bus.cut = true;
+    let sup = Supervisor::new(&s, RobotId(0)).unwrap();
+    let err = run(sup, &mut bus, &clock, &|| false).unwrap_err();
+    assert!(
+        matches!(err, RunError::Command(BusError(ref why)) if why == "cut"),
+        "{err}"
+    );
+    assert!(bus.report.is_none());
 }
