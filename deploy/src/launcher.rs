@@ -9,8 +9,6 @@
 //! every process uses that file instead.
 
 use crate::metrics::{Metrics, ProcessOutcome};
-use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{BadMessages, Shutdown};
 use crate::recorder::Recorder;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
@@ -20,6 +18,8 @@ use pacc_protocol::messages::report::{
 };
 use pacc_protocol::scenario::Scenario;
 use pacc_protocol::{decode, WorldName};
+use pacc_runtime::net::ZenohArgs;
+use pacc_runtime::process::{BadMessages, Shutdown};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -234,9 +234,10 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             let (port, session) = match args.port {
                 Some(p) => (p, listen_on(p).open()?),
                 // Another process may take a picked port first: pick again.
-                None => pacc_runtime::net::open_on_a_free_port(pacc_runtime::net::free_loopback_port, |p| {
-                    listen_on(p).open()
-                })?,
+                None => pacc_runtime::net::open_on_a_free_port(
+                    pacc_runtime::net::free_loopback_port,
+                    |p| listen_on(p).open(),
+                )?,
             };
             (
                 session,
@@ -533,6 +534,12 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     };
     let mut metrics = Metrics::assemble(world.as_str(), &sim, &agent_reports, outcomes, problem);
     metrics.add_force_analysis(&recorder.force_series, scenario.leader.start_delay_s + 2.0);
+    // Pendulum check (issue 23, option (a)): same window as the force analysis.
+    metrics.add_pendulum_check(
+        &scenario,
+        &recorder.rows,
+        scenario.leader.start_delay_s + 2.0,
+    );
     if recorder
         .rows
         .values()

@@ -11,6 +11,7 @@
 //! - [`recorder`]: per-robot CSV time series (telemetry, ground truth).
 //! - [`plots`]: PNG plots laid out like the paper's Fig. 5.
 //! - [`metrics`]: the `metrics.json` document.
+//! - [`pendulum`]: the spring- and tension-aware pendulum check of a rigid bar.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 //! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments.
 //! - [`sweep`]: `pacc sweep`: one scenario run per combination of overridden settings, with a
@@ -23,6 +24,7 @@ pub mod analysis;
 pub mod inject;
 pub mod launcher;
 pub mod metrics;
+pub mod pendulum;
 pub mod plots;
 pub mod recorder;
 pub mod router;

@@ -1,8 +1,9 @@
 //! The `metrics.json` document of a run, assembled by the launcher's recorder from the
 //! sim-server's report (ground truth) and each agent's report.
 
-use pacc_protocol::messages::report::{AgentReport, PayloadStats, SimReport};
-use pacc_protocol::scenario::{Role, StepMode};
+use crate::pendulum::PendulumCheck;
+use pacc_protocol::messages::report::{AgentReport, PayloadStats, SimReport, Telemetry};
+use pacc_protocol::scenario::{Role, Scenario, StepMode};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -72,6 +73,9 @@ pub struct RobotMetrics {
     pub fx_period_s: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
     pub zmp_inside_fraction: Option<f64>,
+    /// Carrying a rigid bar: the pendulum check (predicted, paper's and measured periods, the
+    /// gait's half cycle; [`crate::pendulum`]).
+    pub pendulum: Option<PendulumCheck>,
     /// Final generalized position: base xyz, quaternion wxyz, 12 leg joints, 3 arm joints.
     pub final_qpos: Vec<f64>,
 }
@@ -168,6 +172,7 @@ impl Metrics {
                     fx_mean_n: None,
                     fx_period_s: None,
                     zmp_inside_fraction: a.and_then(|a| a.zmp_inside_fraction),
+                    pendulum: None,
                     final_qpos: r.final_qpos.clone(),
                 }
             })
@@ -201,6 +206,21 @@ impl Metrics {
             let s: Vec<(f64, f64)> = s.iter().copied().filter(|(t, _)| *t >= from_s).collect();
             r.fx_mean_n = crate::analysis::mean(&s.iter().map(|x| x.1).collect::<Vec<_>>());
             r.fx_period_s = crate::analysis::dominant_period(&s, 0.4, 4.0);
+        }
+    }
+
+    /// Adds the pendulum check of every robot carrying a rigid bar, from its telemetry rows
+    /// after `from_s` (the force analysis' window).
+    pub fn add_pendulum_check(
+        &mut self,
+        scenario: &Scenario,
+        rows: &BTreeMap<u16, Vec<Telemetry>>,
+        from_s: f64,
+    ) {
+        for (id, c) in crate::pendulum::check(scenario, rows, from_s) {
+            if let Some(r) = self.robots.iter_mut().find(|r| r.id == id) {
+                r.pendulum = Some(c);
+            }
         }
     }
 }
