@@ -9,6 +9,8 @@
 //! every process uses that file instead.
 
 use crate::metrics::{Metrics, ProcessOutcome};
+use pacc_runtime::net::ZenohArgs;
+use pacc_runtime::process::{BadMessages, Shutdown};
 use crate::recorder::Recorder;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
@@ -18,8 +20,6 @@ use pacc_protocol::messages::report::{
 };
 use pacc_protocol::scenario::Scenario;
 use pacc_protocol::{decode, WorldName};
-use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{BadMessages, Shutdown};
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -234,10 +234,9 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             let (port, session) = match args.port {
                 Some(p) => (p, listen_on(p).open()?),
                 // Another process may take a picked port first: pick again.
-                None => pacc_runtime::net::open_on_a_free_port(
-                    pacc_runtime::net::free_loopback_port,
-                    |p| listen_on(p).open(),
-                )?,
+                None => pacc_runtime::net::open_on_a_free_port(pacc_runtime::net::free_loopback_port, |p| {
+                    listen_on(p).open()
+                })?,
             };
             (
                 session,

@@ -2,9 +2,9 @@
 use clap::{Parser, Subcommand};
 use pacc_deploy::inject::{self, InjectArgs};
 use pacc_deploy::launcher::{run, RunArgs};
+use pacc_runtime::process::{init_logging, Shutdown};
 use pacc_deploy::router::{self, RouterArgs};
 use pacc_deploy::sweep::{self, SweepArgs};
-use pacc_runtime::process::{init_logging, Shutdown};
 use std::process::ExitCode;
 
 /// Launch PACC runs.

@@ -1,6 +1,8 @@
 //! `pacc-leader`: publishes the operator's velocity commands as tick windows.
 use anyhow::{Context, Result};
 use clap::Parser;
+use pacc_runtime::net::ZenohArgs;
+use pacc_runtime::process::{init_logging, BadMessages, Shutdown};
 use pacc_leader::feedback::FeedbackPlan;
 use pacc_leader::script::Script;
 use pacc_leader::teleop::apply_keys;
@@ -10,8 +12,6 @@ use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::Telemetry;
 use pacc_protocol::scenario::{LeaderInput, LeaderKind, Pose2, Scenario};
 use pacc_protocol::{decode, encode, RobotId};
-use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{init_logging, BadMessages, Shutdown};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::Duration;

@@ -1,10 +1,10 @@
 //! `pacc-sim`: the sim-server of a PACC run.
 use anyhow::{Context, Result};
 use clap::Parser;
-use pacc_protocol::keys::Keys;
-use pacc_protocol::scenario::Scenario;
 use pacc_runtime::net::ZenohArgs;
 use pacc_runtime::process::{init_logging, Shutdown};
+use pacc_protocol::keys::Keys;
+use pacc_protocol::scenario::Scenario;
 use pacc_sim::server::{run, SimOptions};
 use std::path::PathBuf;
 

@@ -4,6 +4,7 @@
 use crate::stats::{rpy, StatsAccumulator};
 use crate::world::World;
 use anyhow::{Context, Result};
+use pacc_runtime::process::{BadMessages, Shutdown};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
@@ -13,7 +14,6 @@ use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::scenario::Payload;
 use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::{decode, encode, RobotId};
-use pacc_runtime::process::{BadMessages, Shutdown};
 use std::collections::{BTreeSet, HashMap};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
