@@ -38,6 +38,7 @@
 use pacc_protocol::messages::report::Telemetry;
 use pacc_protocol::scenario::{ArmMount, LeaderKind, Payload, Scenario};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
 /// Gravity, as in the sim-server's world.
@@ -167,7 +168,20 @@ pub struct PendulumCheck {
 /// robot's telemetry rows at or after `from_s`, in the order of `scenario.robots`.
 pub fn check(
     scenario: &Scenario,
-    rows: &std::collections::BTreeMap<u16, Vec<Telemetry>>,
+    rows: &BTreeMap<u16, Vec<Telemetry>>,
+    from_s: f64,
+) -> Vec<(u16, PendulumCheck)> {
+    let samples = rows
+        .iter()
+        .map(|(id, r)| (*id, r.iter().map(Sample::from).collect()))
+        .collect();
+    check_samples(scenario, &samples, from_s)
+}
+
+/// [`check`] on the samples of each robot's telemetry.
+pub fn check_samples(
+    scenario: &Scenario,
+    samples: &BTreeMap<u16, Vec<Sample>>,
     from_s: f64,
 ) -> Vec<(u16, PendulumCheck)> {
     let Payload::RigidBar { mass_kg, .. } = scenario.payload else {
@@ -179,11 +193,11 @@ pub fn check(
         .robots
         .iter()
         .map(|r| {
-            let mut s: Vec<Sample> = rows
+            let mut s: Vec<Sample> = samples
                 .get(&r.id)
                 .into_iter()
                 .flatten()
-                .map(Sample::from)
+                .copied()
                 .filter(|s| s.t_s >= from_s)
                 .collect();
             s.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
@@ -278,6 +292,15 @@ mod tests {
     }
 
     #[test]
+    fn the_held_pairs_load_gives_the_physics_tests_prediction() {
+        // `sim-server/tests/payload.rs` held the trunks at the walking pair's load (θ₀ 0.392 rad,
+        // H 24.5 N, W 34.1 N per link) and printed 0.802 s for this formula (0.806 s measured).
+        let k = link_stiffness_n_per_m(DE, K3, &load(0.392, 24.5, 34.1));
+        let t = period_s(7.0, &[k, k]);
+        assert!((t - 0.802).abs() < 0.0015, "{t}");
+    }
+
+    #[test]
     fn without_a_spring_a_link_hanging_along_the_resultant_is_a_pendulum_of_it() {
         // Leaning exactly along the bar's pull (tan θ₀ = H / W), the link is a pendulum in the
         // field of the resultant: κ = ℓ √(H² + W²).
@@ -340,48 +363,18 @@ mod tests {
         .unwrap()
     }
 
-    fn telemetry(robot: u16, t_s: f64, longitudinal_n: f64, stance: [bool; 4]) -> Telemetry {
-        Telemetry {
-            robot: pacc_protocol::RobotId(robot),
-            tick: (t_s / 0.002).round() as u64,
-            sim_time_s: t_s,
-            controller: "walk".into(),
-            cmd_vel: [0.1, 0.0, 0.0],
-            base_height_m: 0.33,
-            zmp_margin_m: None,
-            zmp_xy_m: None,
-            arm_force_world_n: [longitudinal_n, 0.0, -34.3],
-            arm_moment_world_nm: [0.0; 3],
-            arm_force_longitudinal_n: longitudinal_n,
-            arm_moment_sagittal_nm: 0.0,
-            guidance_theta_psi_rad: [0.39, 0.0],
-            mpc_status: "solved".into(),
-            stance,
-            foot_contact: stance,
-            late_feet: [false; 4],
-            gait_held: false,
-            normal_force_n: None,
-            mpc_zmp_slack_m: None,
-            clipped_joints: 0,
-            feet_m: [[0.0; 3]; 4],
-            com_xy_m: [0.0; 2],
-            yaw_rad: 0.0,
-            foot_force_w_n: [[0.0; 3]; 4],
-            swing_target_m: None,
-            joint_q_rad: [[0.0; 3]; 4],
-            joint_dq_rad_s: [[0.0; 3]; 4],
-            joint_tau_nm: [[0.0; 3]; 4],
-        }
-    }
-
-    /// Telemetry rows of a robot whose longitudinal force rings at `ring_s` about `mean_n`,
-    /// walking a 2 s crawl.
-    fn rows(robot: u16, mean_n: f64, ring_s: f64) -> Vec<Telemetry> {
+    /// The samples of a robot whose longitudinal force rings at `ring_s` about `mean_n`, with a
+    /// gait harmonic beside it, walking a 2 s crawl.
+    fn rows(mean_n: f64, ring_s: f64) -> Vec<Sample> {
         crawl(2.0, 30.0)
             .into_iter()
-            .map(|s| {
-                let f = mean_n + 10.0 * (TAU * s.t_s / ring_s).sin() + 4.0 * (TAU * s.t_s).sin();
-                telemetry(robot, s.t_s, f, s.stance)
+            .map(|s| Sample {
+                lean_rad: 0.39,
+                longitudinal_n: mean_n
+                    + 10.0 * (TAU * s.t_s / ring_s).sin()
+                    + 4.0 * (TAU * s.t_s).sin(),
+                vertical_n: -34.3,
+                ..s
             })
             .collect()
     }
@@ -389,8 +382,8 @@ mod tests {
     #[test]
     fn a_rigid_bar_run_gets_the_prediction_the_half_cycle_and_the_measured_period() {
         let s = scenario("[payload]\nkind = \"rigid_bar\"\nmass_kg = 7.0\n");
-        let rows = [(0, rows(0, -24.8, 0.8)), (1, rows(1, 24.8, 0.8))].into();
-        let checks = check(&s, &rows, 5.0);
+        let rows = [(0, rows(-24.8, 0.8)), (1, rows(24.8, 0.8))].into();
+        let checks = check_samples(&s, &rows, 5.0);
         assert_eq!(checks.len(), 2);
         let k = link_stiffness_n_per_m(DE, K3, &load(0.39, 24.8, 34.3));
         let want = period_s(7.0, &[k, k]);
@@ -410,15 +403,15 @@ mod tests {
 
     #[test]
     fn no_prediction_without_two_robots_on_a_rigid_bar() {
-        let rows = [(0, rows(0, -20.0, 0.8)), (1, rows(1, 20.0, 0.8))].into();
+        let rows = [(0, rows(-20.0, 0.8)), (1, rows(20.0, 0.8))].into();
         let rope = scenario("[payload]\nkind = \"rope\"\nmass_kg = 2.0\nrope_length_m = 0.3\n");
-        assert!(check(&rope, &rows, 5.0).is_empty());
+        assert!(check_samples(&rope, &rows, 5.0).is_empty());
         let human = Scenario::from_toml(
             "name = \"h\"\nduration_s = 10.0\n[[robots]]\nid = 1\nrole = \"follower\"\n\
              [payload]\nkind = \"rigid_bar\"\nmass_kg = 7.0\n[leader]\nkind = \"human\"\n",
         )
         .unwrap();
-        let checks = check(&human, &rows, 5.0);
+        let checks = check_samples(&human, &rows, 5.0);
         assert_eq!(checks.len(), 1);
         assert_eq!(checks[0].1.predicted_period_s, None);
         assert!(checks[0].1.measured_period_s.is_some());
