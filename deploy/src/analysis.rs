@@ -1,5 +1,6 @@
 //! Run analysis on recorded time series (recording side only): mean and dominant period of the
-//! estimated longitudinal arm force (the paper's pendulum check, 2π√(DE/g) ≈ 1.06 s).
+//! estimated longitudinal arm force; [`crate::pendulum`] compares that period with the carried
+//! bar's.
 
 /// Mean of the values.
 pub fn mean(xs: &[f64]) -> Option<f64> {
