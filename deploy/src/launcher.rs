@@ -533,6 +533,12 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     };
     let mut metrics = Metrics::assemble(world.as_str(), &sim, &agent_reports, outcomes, problem);
     metrics.add_force_analysis(&recorder.force_series, scenario.leader.start_delay_s + 2.0);
+    // Pendulum check (issue 23, option (a)): same window as the force analysis.
+    metrics.add_pendulum_check(
+        &scenario,
+        &recorder.rows,
+        scenario.leader.start_delay_s + 2.0,
+    );
     if recorder
         .rows
         .values()
