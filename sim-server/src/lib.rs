@@ -6,11 +6,14 @@
 //!
 //! ## Layout
 //! - [`names`]: MuJoCo element names of each robot, in one place.
+//! - [`circuit`]: the terrain's geometry (stairs, rocks, the circuit's lanes and stages).
 //! - [`mjcf`]: the scenario → MJCF text (pure; unit-tested without MuJoCo).
 //! - [`world`]: the compiled MuJoCo world: sensors, torques, stepping.
 //! - [`stats`]: per-robot ground-truth statistics (falls, heights, distance).
-//! - [`server`]: the Zenoh run loop (lockstep / real time) and the end-of-run report.
+//! - [`server`]: the run loop (lockstep / real time) with its I/O injected, its Zenoh adapter,
+//!   and the end-of-run report.
 
+pub mod circuit;
 pub mod mjcf;
 pub mod names;
 pub mod server;

@@ -1,12 +1,12 @@
 //! `pacc-sim`: the sim-server of a PACC run.
 use anyhow::{Context, Result};
 use clap::Parser;
-use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{init_logging, Shutdown};
 use pacc_protocol::keys::Keys;
 use pacc_protocol::scenario::Scenario;
-use pacc_sim::server::{run, SimOptions};
-use std::path::PathBuf;
+use pacc_runtime::net::ZenohArgs;
+use pacc_runtime::process::{init_logging, Shutdown};
+use pacc_sim::server::{serve, SimOptions};
+use std::path::{Path, PathBuf};
 
 /// Runs the MuJoCo world of a scenario, stepping it with the agents over Zenoh.
 #[derive(Parser, Debug)]
@@ -38,6 +38,10 @@ struct Cli {
     zenoh: ZenohArgs,
 }
 
+fn write(path: &Path, json: String) -> Result<()> {
+    std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))
+}
+
 fn main() -> Result<()> {
     init_logging();
     let cli = Cli::parse();
@@ -49,28 +53,17 @@ fn main() -> Result<()> {
     }
     let world = scenario.world_name(cli.world.as_deref())?;
     let session = cli.zenoh.open()?;
-    let out = run(
-        &session,
-        &Keys::new(world),
-        &scenario,
-        &SimOptions {
-            wait_for_leader: !cli.no_wait_leader,
-            snapshots: if cli.snapshots.is_some() {
-                cli.snapshot_count
-            } else {
-                0
-            },
-        },
-        &shutdown,
-    )?;
+    let options = SimOptions {
+        wait_for_leader: !cli.no_wait_leader,
+        snapshots: cli.snapshots.as_ref().map_or(0, |_| cli.snapshot_count),
+    };
+    let out = serve(&session, &Keys::new(world), &scenario, &options, &shutdown)?;
     let report = out.report;
     if let Some(path) = &cli.snapshots {
-        std::fs::write(path, serde_json::to_string(&out.snapshots)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        write(path, serde_json::to_string(&out.snapshots)?)?;
     }
     if let Some(path) = &cli.report {
-        std::fs::write(path, serde_json::to_string_pretty(&report)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        write(path, serde_json::to_string_pretty(&report)?)?;
     }
     std::thread::sleep(std::time::Duration::from_millis(200));
     let _ = zenoh::Wait::wait(session.close());

@@ -18,60 +18,6 @@ pub fn rpy(quat_wxyz: [f64; 4]) -> [f64; 3] {
     [r, p, yaw]
 }
 
-/// Progress of the leader along the paper's two-stage circuit: past the stairs on lane A
-/// (x beyond the last pallet), then back along lane B past the rock field's start, with no
-/// robot fallen on the way (a leader dragging itself round on its side does not count).
-#[derive(Debug, Clone)]
-pub struct CircuitProgress {
-    active: bool,
-    stairs_done: bool,
-    done: bool,
-    spoiled: bool,
-}
-
-impl CircuitProgress {
-    /// Tracks progress when `terrain` is the circuit.
-    pub fn new(terrain: &pacc_protocol::scenario::Terrain) -> Self {
-        Self {
-            active: matches!(terrain, pacc_protocol::scenario::Terrain::Circuit),
-            stairs_done: false,
-            done: false,
-            spoiled: false,
-        }
-    }
-
-    /// Adds one position of the leader (robot or human's side: the first robot when a human
-    /// leads); `anyone_fell`: whether any robot has fallen so far.
-    pub fn observe(&mut self, p: [f64; 3], anyone_fell: bool) {
-        use crate::mjcf::{
-            CIRCUIT_LANE_B_Y_M, CIRCUIT_ROCKS_X_M, CIRCUIT_STAIRS_X_M, PALLET_DEPTH_M,
-        };
-        if !self.active || self.done {
-            return;
-        }
-        if anyone_fell {
-            self.spoiled = true;
-        }
-        if !self.stairs_done
-            && p[0] > CIRCUIT_STAIRS_X_M + 3.0 * PALLET_DEPTH_M + 0.4
-            && p[1].abs() < 0.7
-        {
-            self.stairs_done = true;
-        }
-        if self.stairs_done
-            && p[0] < CIRCUIT_ROCKS_X_M[0] - 0.2
-            && (p[1] - CIRCUIT_LANE_B_Y_M).abs() < 0.8
-        {
-            self.done = true;
-        }
-    }
-
-    /// None off the circuit; else whether the circuit was completed.
-    pub fn completed(&self) -> Option<bool> {
-        self.active.then_some(self.done && !self.spoiled)
-    }
-}
-
 /// Accumulates one robot's statistics tick by tick.
 #[derive(Debug, Clone)]
 pub struct StatsAccumulator {
@@ -208,38 +154,6 @@ pub fn percentile(xs: &[f64], q: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The leader's route: along lane A past the stairs, round, back along lane B past the rocks.
-    fn route() -> Vec<[f64; 3]> {
-        let mut r: Vec<[f64; 3]> = (0..60).map(|i| [i as f64 * 0.1, 0.0, 0.35]).collect();
-        r.extend((0..60).map(|i| [5.9 - i as f64 * 0.1, -2.0, 0.35]));
-        r
-    }
-
-    #[test]
-    fn the_circuit_counts_only_when_walked_round_with_no_fall() {
-        let walk = |fall_at: Option<usize>| {
-            let mut c = CircuitProgress::new(&pacc_protocol::scenario::Terrain::Circuit);
-            for (i, p) in route().into_iter().enumerate() {
-                c.observe(p, fall_at.is_some_and(|f| i >= f));
-            }
-            c.completed()
-        };
-        assert_eq!(walk(None), Some(true));
-        assert_eq!(walk(Some(30)), Some(false), "a fall on the way spoils it");
-        assert_eq!(
-            walk(Some(119)),
-            Some(true),
-            "a fall after the finish does not"
-        );
-        let mut half = CircuitProgress::new(&pacc_protocol::scenario::Terrain::Circuit);
-        for p in route().into_iter().take(70) {
-            half.observe(p, false);
-        }
-        assert_eq!(half.completed(), Some(false));
-        let flat = CircuitProgress::new(&pacc_protocol::scenario::Terrain::Flat);
-        assert_eq!(flat.completed(), None);
-    }
 
     fn pose(x: f64, y: f64, z: f64, yaw: f64) -> BasePose {
         BasePose {
