@@ -1,4 +1,5 @@
-//! MuJoCo element names of each robot, built in one place for the MJCF writer and the lookups.
+//! MuJoCo element names of each robot and of the ground, built in one place for the MJCF
+//! writer and the lookups.
 
 use pacc_protocol::robot::LEG_NAMES;
 use pacc_protocol::RobotId;
@@ -68,4 +69,17 @@ impl Names {
     pub fn sensor(&self, what: &str) -> String {
         self.p(&format!("s_{what}"))
     }
+}
+
+/// The ground plane.
+pub const FLOOR: &str = "floor";
+/// Prefix of the stairs' pallet geoms.
+pub const PALLET_PREFIX: &str = "pallet";
+/// Prefix of the rock geoms.
+pub const ROCK_PREFIX: &str = "rock";
+
+/// Whether a geom named `name` is ground: the floor, a pallet or a rock (what the payload's
+/// clearance and ground contact are measured against).
+pub fn is_ground(name: &str) -> bool {
+    name == FLOOR || name.starts_with(PALLET_PREFIX) || name.starts_with(ROCK_PREFIX)
 }

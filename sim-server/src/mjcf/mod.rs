@@ -20,7 +20,7 @@ pub use payload::{
 };
 pub use robot::{sensors_xml, START_CLEARANCE_M};
 
-use crate::names::Names;
+use crate::names::{Names, FLOOR};
 use pacc_protocol::scenario::{Payload, Scenario};
 use pacc_protocol::RobotId;
 use payload::payload_xml;
@@ -112,7 +112,7 @@ fn compose(s: &Scenario, fit: Option<&Fit>, hook_mass: f64) -> Result<String, Wo
     );
     let _ = writeln!(
         x,
-        r#"<geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="{} 0.005 0.0001"/>"#,
+        r#"<geom name="{FLOOR}" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" friction="{} 0.005 0.0001"/>"#,
         r.foot_friction
     );
     terrain_xml(&mut x, s);

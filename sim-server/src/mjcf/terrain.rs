@@ -1,6 +1,7 @@
 //! The terrain boxes of [`crate::circuit`] as MJCF geoms.
 
 use crate::circuit::layout;
+use crate::names::{PALLET_PREFIX, ROCK_PREFIX};
 use pacc_protocol::scenario::Scenario;
 use std::fmt::Write;
 
@@ -17,7 +18,7 @@ pub(super) fn terrain_xml(x: &mut String, s: &Scenario) {
         );
         let _ = writeln!(
             x,
-            r#"<geom name="pallet{i}" type="box" pos="{cx} {y} {}" size="{d} {w} {}" contype="1" conaffinity="1" rgba="0.7 0.55 0.35 1"/>"#,
+            r#"<geom name="{PALLET_PREFIX}{i}" type="box" pos="{cx} {y} {}" size="{d} {w} {}" contype="1" conaffinity="1" rgba="0.7 0.55 0.35 1"/>"#,
             h / 2.0,
             h / 2.0
         );
@@ -27,7 +28,7 @@ pub(super) fn terrain_xml(x: &mut String, s: &Scenario) {
         let [sx, sy] = r.half_size_m;
         let _ = writeln!(
             x,
-            r#"<geom name="rock{i}" type="box" pos="{cx} {cy} {}" size="{sx} {sy} {}" euler="0 0 {yaw}" contype="1" conaffinity="1" rgba="0.5 0.5 0.48 1"/>"#,
+            r#"<geom name="{ROCK_PREFIX}{i}" type="box" pos="{cx} {cy} {}" size="{sx} {sy} {}" euler="0 0 {yaw}" contype="1" conaffinity="1" rgba="0.5 0.5 0.48 1"/>"#,
             h / 2.0,
             h / 2.0
         );

@@ -198,7 +198,7 @@ impl Bus for FakeBus {
                 s.request();
             }
         }
-        self.clocks.push(clock.clone());
+        self.clocks.push(*clock);
         Ok(())
     }
     fn publish_sensors(&mut self, idx: usize, msg: &SimToAgent) -> Result<()> {

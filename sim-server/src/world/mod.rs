@@ -125,7 +125,7 @@ impl World {
         let mut floor_geoms = Vec::new();
         for g in 0..model.ffi().ngeom as usize {
             let name = model.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
-            if name == "floor" || name.starts_with("pallet") || name.starts_with("rock") {
+            if crate::names::is_ground(name) {
                 floor_geoms.push(g);
             }
         }
