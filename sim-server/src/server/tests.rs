@@ -5,6 +5,7 @@ use super::*;
 use crate::world::{BasePose, PayloadState, Snapshot};
 use pacc_protocol::encode;
 use pacc_protocol::keys::RobotChannel;
+use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth};
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
 use pacc_protocol::RobotId;
@@ -18,6 +19,9 @@ enum Applied {
 
 struct FakeWorld {
     ids: Vec<RobotId>,
+    /// Whether there is a simulated human, and its commands, one per tick.
+    human: bool,
+    human_moves: Vec<[f64; 3]>,
     now: Vec<Option<Applied>>,
     /// Per stepped tick, per robot.
     applied: Vec<Vec<Option<Applied>>>,
@@ -27,6 +31,8 @@ impl FakeWorld {
     fn new(n: u16) -> Self {
         Self {
             ids: (0..n).map(RobotId).collect(),
+            human: false,
+            human_moves: Vec::new(),
             now: vec![None; n as usize],
             applied: Vec::new(),
         }
@@ -93,12 +99,14 @@ impl SimWorld for FakeWorld {
         Vec::new()
     }
     fn has_human(&self) -> bool {
-        false
+        self.human
     }
     fn human_pose(&self) -> Option<[f64; 4]> {
         None
     }
-    fn move_human(&mut self, _cmd: [f64; 3], _dt: f64) {}
+    fn move_human(&mut self, cmd: [f64; 3], _dt: f64) {
+        self.human_moves.push(cmd);
+    }
     fn snapshot(&self) -> Snapshot {
         Snapshot {
             time_s: self.time_s(),
@@ -253,7 +261,17 @@ fn keys() -> Keys {
 }
 
 fn run_with(bus: &mut FakeBus, scenario: &Scenario, shutdown: &Shutdown) -> (FakeWorld, RunOutput) {
-    let mut world = FakeWorld::new(scenario.robots.len() as u16);
+    let world = FakeWorld::new(scenario.robots.len() as u16);
+    run_on(world, bus, scenario, shutdown)
+}
+
+/// Runs `scenario` on `world` behind `bus`, waiting for the leader.
+fn run_on(
+    mut world: FakeWorld,
+    bus: &mut FakeBus,
+    scenario: &Scenario,
+    shutdown: &Shutdown,
+) -> (FakeWorld, RunOutput) {
     let options = SimOptions {
         wait_for_leader: true,
         snapshots: 0,
@@ -481,4 +499,40 @@ fn an_agent_that_never_comes_up_ends_the_startup_with_a_reason() {
     assert!(world.applied.is_empty());
     assert!(bus.t >= Duration::from_millis(1500));
     assert!(bus.clocks.iter().any(|c| c.state == RunState::Waiting));
+}
+
+#[test]
+fn lockstep_waits_for_the_human_leaders_window_and_moves_the_human_by_it() {
+    let window = |from_tick, until_tick, vx_m_s| {
+        Msg::Event(Event::HumanWindow(VelocityWindow {
+            from_tick,
+            until_tick,
+            vx_m_s,
+            vy_m_s: 0.0,
+            yaw_rate_rad_s: 0.0,
+        }))
+    };
+    // The window for ticks 10.. comes 40 ms after tick 10's frames went out.
+    let agents: Agents = Box::new(move |idx, tick| {
+        let mut out = vec![(Duration::from_millis(1), Msg::Command(cmd(idx, tick)))];
+        match (idx, tick) {
+            (0, 0) => out.push((Duration::from_millis(1), window(0, 10, 0.1))),
+            (0, 10) => out.push((Duration::from_millis(40), window(10, 20, 0.2))),
+            _ => {}
+        }
+        out
+    });
+    let mut bus = FakeBus::new(2, agents);
+    let mut world = FakeWorld::new(2);
+    world.human = true;
+    let (world, out) = run_on(world, &mut bus, &scenario(""), &Shutdown::manual());
+    assert_eq!(world.human_moves.len(), 20);
+    assert_eq!(world.human_moves[9], [0.1, 0.0, 0.0]);
+    assert_eq!(
+        world.human_moves[10],
+        [0.2, 0.0, 0.0],
+        "tick 10 waited for its window"
+    );
+    assert!(bus.t >= Duration::from_millis(40));
+    assert!(out.report.robots.iter().all(|r| r.missed_ticks == 0));
 }
