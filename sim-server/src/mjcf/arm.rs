@@ -45,43 +45,30 @@ pub(super) fn arm_xml(
             arm.damping_nm_s_per_rad[j]
         );
     };
-    // First link: turns about AB (joint 1, yaw), spans B→C.
-    let _ = writeln!(x, r#"<body name="{}" pos="{}">"#, n.arm_body(1), v3(b));
-    joint(x, 0, "0 0 1");
-    let _ = writeln!(
-        x,
-        r#"<geom class="arm" type="capsule" size="0.012" fromto="0 0 0 {}" mass="{}"/>"#,
-        v3(sub(c, b)),
-        arm.link_mass_kg[1]
-    );
-    // Second link: joint 2 (pitch) at C, spans C→D.
-    let _ = writeln!(
-        x,
-        r#"<body name="{}" pos="{}">"#,
-        n.arm_body(2),
-        v3(sub(c, b))
-    );
-    joint(x, 1, "0 1 0");
-    let _ = writeln!(
-        x,
-        r#"<geom class="arm" type="capsule" size="0.012" fromto="0 0 0 {}" mass="{}"/>"#,
-        v3(sub(d, c)),
-        arm.link_mass_kg[2]
-    );
-    // Third link (the pendulum): joint 3 (pitch) at D, spans D→E, hook at E.
-    let _ = writeln!(
-        x,
-        r#"<body name="{}" pos="{}">"#,
-        n.arm_body(3),
-        v3(sub(d, c))
-    );
-    joint(x, 2, "0 1 0");
-    let _ = writeln!(
-        x,
-        r#"<geom class="arm" type="capsule" size="0.01" fromto="0 0 0 {}" mass="{}"/>"#,
-        v3(sub(e, d)),
-        arm.link_mass_kg[3]
-    );
+    // Each link: (its start in its parent link, its joint's axis, capsule radius, its span).
+    let links = [
+        // First link: turns about AB (joint 1, yaw), spans B→C.
+        (b, "0 0 1", 0.012, sub(c, b)),
+        // Second link: joint 2 (pitch) at C, spans C→D.
+        (sub(c, b), "0 1 0", 0.012, sub(d, c)),
+        // Third link (the pendulum): joint 3 (pitch) at D, spans D→E, hook at E.
+        (sub(d, c), "0 1 0", 0.01, sub(e, d)),
+    ];
+    for (j, (start, axis, radius, span)) in links.into_iter().enumerate() {
+        let _ = writeln!(
+            x,
+            r#"<body name="{}" pos="{}">"#,
+            n.arm_body(j + 1),
+            v3(start)
+        );
+        joint(x, j, axis);
+        let _ = writeln!(
+            x,
+            r#"<geom class="arm" type="capsule" size="{radius}" fromto="0 0 0 {}" mass="{}"/>"#,
+            v3(span),
+            arm.link_mass_kg[j + 1]
+        );
+    }
     let _ = writeln!(
         x,
         r#"<site name="{}" pos="{}" size="0.015" rgba="1 0 0 1"/>"#,

@@ -78,42 +78,28 @@ pub(super) fn robot_xml(
             r#"<geom class="link" type="cylinder" size="0.045 0.02" pos="0 {} 0" quat="0.7071068 0.7071068 0 0"/>"#,
             sy * r.thigh_offset_y_m * 0.5
         );
-        let _ = writeln!(
-            x,
-            r#"<body name="{}" pos="0 {} 0">"#,
-            n.leg_body(leg, 1),
-            sy * r.thigh_offset_y_m
-        );
-        inertial(x, &r.thigh, 1.0, sy);
-        let [lo, hi] = r.joint_range_rad[1];
-        let _ = writeln!(
-            x,
-            r#"<joint name="{}" class="leg" axis="0 1 0" range="{lo} {hi}"/>"#,
-            n.leg_joint(leg, 1)
-        );
-        let _ = writeln!(
-            x,
-            r#"<geom class="link" type="capsule" size="0.02" fromto="0 0 0 0 0 {}"/>"#,
-            -r.thigh_length_m
-        );
-        let _ = writeln!(
-            x,
-            r#"<body name="{}" pos="0 0 {}">"#,
-            n.leg_body(leg, 2),
-            -r.thigh_length_m
-        );
-        inertial(x, &r.calf, 1.0, 1.0);
-        let [lo, hi] = r.joint_range_rad[2];
-        let _ = writeln!(
-            x,
-            r#"<joint name="{}" class="leg" axis="0 1 0" range="{lo} {hi}"/>"#,
-            n.leg_joint(leg, 2)
-        );
-        let _ = writeln!(
-            x,
-            r#"<geom class="link" type="capsule" size="0.012" fromto="0 0 0 0 0 {}"/>"#,
-            -(r.calf_length_m - r.foot_radius_m)
-        );
+        let thigh = Link {
+            body: n.leg_body(leg, 1),
+            pos: format!("0 {} 0", sy * r.thigh_offset_y_m),
+            inertia: &r.thigh,
+            mirror_y: sy,
+            joint: n.leg_joint(leg, 1),
+            range: r.joint_range_rad[1],
+            radius: 0.02,
+            length: r.thigh_length_m,
+        };
+        pitch_link(x, thigh);
+        let calf = Link {
+            body: n.leg_body(leg, 2),
+            pos: format!("0 0 {}", -r.thigh_length_m),
+            inertia: &r.calf,
+            mirror_y: 1.0,
+            joint: n.leg_joint(leg, 2),
+            range: r.joint_range_rad[2],
+            radius: 0.012,
+            length: r.calf_length_m - r.foot_radius_m,
+        };
+        pitch_link(x, calf);
         let _ = writeln!(
             x,
             r#"<geom name="{}" type="sphere" size="{}" pos="0 0 {}" contype="1" conaffinity="0" condim="3" friction="{} 0.005 0.0001" rgba="0.1 0.1 0.1 1"/>"#,
@@ -133,6 +119,36 @@ pub(super) fn robot_xml(
     }
     arm_xml(x, n, spec.arm_mount, arm, hook_mass);
     let _ = writeln!(x, "</body>");
+}
+
+/// A leg link below the hip: a body at `pos` in its parent, a pitch joint, and a capsule
+/// hanging `length` down.
+struct Link<'a> {
+    body: String,
+    pos: String,
+    inertia: &'a LinkInertia,
+    mirror_y: f64,
+    joint: String,
+    range: [f64; 2],
+    radius: f64,
+    length: f64,
+}
+
+/// Opens the body of `l` (closed by the caller with its foot).
+fn pitch_link(x: &mut String, l: Link) {
+    let _ = writeln!(x, r#"<body name="{}" pos="{}">"#, l.body, l.pos);
+    inertial(x, l.inertia, 1.0, l.mirror_y);
+    let [lo, hi] = l.range;
+    let _ = writeln!(
+        x,
+        r#"<joint name="{}" class="leg" axis="0 1 0" range="{lo} {hi}"/>"#,
+        l.joint
+    );
+    let _ = writeln!(
+        x,
+        r#"<geom class="link" type="capsule" size="{}" fromto="0 0 0 0 0 {}"/>"#,
+        l.radius, -l.length
+    );
 }
 
 /// Sensor names in the order [`crate::world`] reads them.
