@@ -1,10 +1,10 @@
 //! Composes the MJCF world of a scenario: N Aliengo-class robots with PACC arms on the ground.
 //! Pure string building (no MuJoCo), so it is unit-tested on its own.
 //!
-//! - [`robot`]: one robot's trunk, legs, actuators and sensors.
-//! - [`arm`]: the PACC arm on a robot's trunk, and where its hook starts.
-//! - [`payload`]: the carriers and the payload hung on their hooks (bar, rope, frame).
-//! - [`terrain`]: the stairs and rocks of [`crate::circuit`].
+//! - `robot`: one robot's trunk, legs, actuators and sensors.
+//! - `arm`: the PACC arm on a robot's trunk, and where its hook starts.
+//! - `payload`: the carriers and the payload hung on their hooks (bar, rope, frame).
+//! - `terrain`: the stairs and rocks of [`crate::circuit`].
 
 mod arm;
 mod payload;

@@ -3,11 +3,11 @@
 //!
 //! [`run`] takes its I/O injected: a [`Bus`] (the agents, the leader, the wall clock) and a
 //! [`SimWorld`] (the physics); [`serve`] runs it over Zenoh on a MuJoCo [`World`].
-//! - [`intake`]: commands decoded, checked and taken into each robot's slot.
-//! - [`lockstep`]: a tick waits for every live agent's command for it.
-//! - [`realtime`]: a tick lasts its period of wall time; stale commands are damped.
-//! - [`episode`]: the startup wait, what is observed after each step, the report.
-//! - [`zenoh_bus`]: the [`Bus`] over a Zenoh session.
+//! - `intake`: commands decoded, checked and taken into each robot's slot.
+//! - `lockstep`: a tick waits for every live agent's command for it.
+//! - `realtime`: a tick lasts its period of wall time; stale commands are damped.
+//! - `episode`: the startup wait, what is observed after each step, the report.
+//! - `zenoh_bus`: [`ZenohBus`], the [`Bus`] over a Zenoh session.
 
 mod bus;
 mod episode;

@@ -1,12 +1,12 @@
 //! The MuJoCo world of a scenario through FFI (mujoco-rs): build, read sensors, apply torques,
 //! step. Everything here is synchronous and single-threaded; determinism follows.
 //!
-//! - [`handles`]: where each robot's joints, actuators and sensors sit in the compiled model.
-//! - [`sensors`]: the sensor frame an agent receives, and the feet's contact forces.
-//! - [`payload`]: the payload's state, the terrain beneath it, the hook forces, the human.
-//! - [`kinematics`]: poses, centres of mass and Jacobians for the tests against the agent's
+//! - `handles`: where each robot's joints, actuators and sensors sit in the compiled model.
+//! - `sensors`: the sensor frame an agent receives, and the feet's contact forces.
+//! - `payload`: the payload's state, the terrain beneath it, the hook forces, the human.
+//! - `kinematics`: poses, centres of mass and Jacobians for the tests against the agent's
 //!   models.
-//! - [`snapshot`]: instants of a run worth rendering.
+//! - `snapshot`: instants of a run worth rendering.
 
 mod handles;
 mod kinematics;
