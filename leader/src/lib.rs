@@ -9,8 +9,15 @@
 //! - [`feedback`]: when each window is computed and from which reported pose, so that the
 //!   closed loop keeps lockstep runs deterministic.
 //! - [`teleop`]: terminal keys → velocity command.
+//! - [`plan`]: where the windows go (the route) and what they come from (script or feedback).
+//! - [`run`]: the leader's loop, on a [`run::Bus`] (publish windows, hear the clock, the
+//!   leader robot's pose and keys), tested without Zenoh.
+//! - [`zenoh_bus`]: that bus on a Zenoh session.
 
 pub mod feedback;
 pub mod follow;
+pub mod plan;
+pub mod run;
 pub mod script;
 pub mod teleop;
+pub mod zenoh_bus;

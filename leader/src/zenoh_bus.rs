@@ -1,0 +1,124 @@
+//! The leader's [`Bus`] on Zenoh: the clock, the leader robot's telemetry when it closes a
+//! waypoint loop, the terminal's keys in teleop, and one publisher per target.
+
+use crate::plan::Route;
+use crate::run::{clock_event, pose_event, Bus, Event, Received};
+use anyhow::Result;
+use pacc_protocol::encode;
+use pacc_protocol::keys::Keys;
+use pacc_protocol::messages::leader::VelocityWindow;
+use std::sync::mpsc;
+use std::time::Duration;
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+fn z(e: zenoh::Error) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+/// The leader's subscriptions, publishers and liveliness token on one session.
+pub struct ZenohBus {
+    rx: mpsc::Receiver<Event>,
+    publishers: Vec<zenoh::pubsub::Publisher<'static>>,
+    _subscribers: Vec<zenoh::pubsub::Subscriber<()>>,
+    _token: zenoh::liveliness::LivelinessToken,
+}
+
+impl ZenohBus {
+    /// Declares everything on `session` for `route`; `teleop` reads keys from stdin.
+    pub fn open(
+        session: &zenoh::Session,
+        keys: &Keys,
+        route: &Route,
+        teleop: bool,
+    ) -> Result<Self> {
+        let (tx, rx) = mpsc::channel::<Event>();
+        let mut subscribers = Vec::new();
+        let txc = tx.clone();
+        subscribers.push(
+            session
+                .declare_subscriber(keys.clock())
+                .callback(move |sample| {
+                    let key = sample.key_expr().to_string();
+                    let _ = txc.send(clock_event(&key, &sample.payload().to_bytes()));
+                })
+                .wait()
+                .map_err(z)?,
+        );
+        // The operator watches the leader robot: its agent's reported pose closes the waypoint loop.
+        if let Some(key) = &route.pose_key {
+            let txp = tx.clone();
+            subscribers.push(
+                session
+                    .declare_subscriber(key)
+                    .callback(move |sample| {
+                        let key = sample.key_expr().to_string();
+                        let _ = txp.send(pose_event(&key, &sample.payload().to_bytes()));
+                    })
+                    .wait()
+                    .map_err(z)?,
+            );
+        }
+        if teleop {
+            let txk = tx.clone();
+            std::thread::spawn(move || {
+                eprintln!(
+                    "teleop: type keys then Enter — w/s forward/back, a/d turn, q/e sideways, x stop"
+                );
+                let mut line = String::new();
+                while std::io::stdin()
+                    .read_line(&mut line)
+                    .map(|n| n > 0)
+                    .unwrap_or(false)
+                {
+                    let _ = txk.send(Event::Keys(line.trim_end_matches('\n').to_string()));
+                    line.clear();
+                }
+            });
+        }
+        drop(tx);
+        let mut publishers = Vec::new();
+        for target in &route.targets {
+            publishers.push(
+                session
+                    .declare_publisher(target.clone())
+                    .congestion_control(CongestionControl::Block)
+                    .wait()
+                    .map_err(z)?,
+            );
+        }
+        let token = session
+            .liveliness()
+            .declare_token(keys.alive_leader())
+            .wait()
+            .map_err(z)?;
+        Ok(Self {
+            rx,
+            publishers,
+            _subscribers: subscribers,
+            _token: token,
+        })
+    }
+}
+
+impl Bus for ZenohBus {
+    fn recv(&mut self, timeout: Duration) -> Received {
+        match self.rx.recv_timeout(timeout) {
+            Ok(ev) => Received::Event(ev),
+            Err(mpsc::RecvTimeoutError::Timeout) => Received::Timeout,
+            Err(mpsc::RecvTimeoutError::Disconnected) => Received::Closed,
+        }
+    }
+
+    fn try_recv(&mut self) -> Option<Event> {
+        self.rx.try_recv().ok()
+    }
+
+    fn publish(&mut self, w: &VelocityWindow) -> Result<u64> {
+        let bytes = encode(w);
+        for p in &self.publishers {
+            p.put(bytes.clone()).wait().map_err(z)?;
+        }
+        Ok(self.publishers.len() as u64)
+    }
+}
