@@ -9,7 +9,6 @@
 //! whatever decodes, so its keys get only envelope variants (none of which decodes), never a
 //! decodable message with bad values that would end up in the recording.
 
-use pacc_runtime::net::ZenohArgs;
 use anyhow::Result;
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
@@ -21,6 +20,7 @@ use pacc_protocol::messages::report::{
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::StepMode;
 use pacc_protocol::{encode, RobotId, WorldName, MAX_MESSAGE_BYTES};
+use pacc_runtime::net::ZenohArgs;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use zenoh::qos::CongestionControl;

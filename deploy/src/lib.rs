@@ -5,6 +5,7 @@
 //! (Zenoh arguments, logging, shutdown) is in `pacc-runtime`.
 //!
 //! ## Layout
+//! - [`cli`]: the `pacc` command line and how each subcommand ends (exit code, output).
 //! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
 //!   separate OS processes, records their reports and writes `metrics.json`.
 //! - [`analysis`]: force mean and dominant period (the pendulum check).
@@ -20,6 +21,7 @@
 //! in `deploy/systemd/`; `deploy/README.md` is the multi-host guide.
 
 pub mod analysis;
+pub mod cli;
 pub mod inject;
 pub mod launcher;
 pub mod metrics;

@@ -7,8 +7,8 @@
 //! `tcp/0.0.0.0:7447` unless a `--zenoh-config` file or `--listen` says otherwise, logs its
 //! Zenoh id and listening endpoints, and runs until Ctrl-C / SIGTERM.
 
-use pacc_runtime::process::Shutdown;
 use anyhow::{Context, Result};
+use pacc_runtime::process::Shutdown;
 use std::path::PathBuf;
 use std::time::Duration;
 use zenoh::Wait;

@@ -10,9 +10,9 @@
 
 use crate::launcher::{self, LaunchOptions, RunArgs};
 use crate::metrics::Metrics;
-use pacc_runtime::process::Shutdown;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::scenario::{Role, Scenario};
+use pacc_runtime::process::Shutdown;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,133 @@
+//! The `pacc` command line: its subcommands, and how each one ends (exit code and what it
+//! prints). An error is printed once, as its chain of causes on one line.
+
+use crate::inject::{self, InjectArgs};
+use crate::launcher::{self, RunArgs};
+use crate::metrics::Metrics;
+use crate::router::{self, RouterArgs};
+use crate::sweep::{self, SweepArgs};
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use pacc_runtime::process::Shutdown;
+
+/// Launch PACC runs.
+#[derive(Parser, Debug)]
+#[command(name = "pacc", version)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Cmd,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Cmd {
+    /// Run a scenario: sim-server, one agent per robot and the leader as separate processes.
+    Run(RunArgs),
+    /// Send malformed messages on one robot's keys (bad-input testing).
+    Inject(InjectArgs),
+    /// Run a Zenoh router (multi-host deployments) until Ctrl-C.
+    Router(RouterArgs),
+    /// Run a scenario once per combination of overridden settings (`--set KEY=V1,V2`), with a
+    /// table of the outcomes in `<out>/sweep.md` and `<out>/sweep.json`.
+    Sweep(SweepArgs),
+}
+
+/// How a command ended: its exit code (0 done, 1 a run that did not complete, 2 an error) and
+/// what it prints.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Ending {
+    /// The exit code.
+    pub code: u8,
+    /// Printed on stdout.
+    pub stdout: String,
+    /// Printed on stderr.
+    pub stderr: String,
+}
+
+impl Ending {
+    /// Exit 0 printing `stdout`.
+    fn ok(stdout: String) -> Self {
+        Self {
+            stdout,
+            ..Self::default()
+        }
+    }
+
+    /// Exit 2 with the error printed once: `error: ` and its causes.
+    pub fn error(e: &anyhow::Error) -> Self {
+        Self {
+            code: 2,
+            stdout: String::new(),
+            stderr: format!("error: {e:#}\n"),
+        }
+    }
+
+    /// Prints the output.
+    pub fn print(&self) {
+        print!("{}", self.stdout);
+        eprint!("{}", self.stderr);
+    }
+}
+
+/// Runs a subcommand.
+pub fn execute(cmd: Cmd, shutdown: &Shutdown) -> Ending {
+    match cmd {
+        Cmd::Router(args) => match router::run(&args, shutdown) {
+            Ok(()) => Ending::default(),
+            Err(e) => Ending::error(&e),
+        },
+        Cmd::Inject(args) => match inject::run(&args) {
+            Ok(sent) => Ending::ok(format!(
+                "{}\n",
+                serde_json::to_string(&sent).unwrap_or_default()
+            )),
+            Err(e) => Ending::error(&e),
+        },
+        Cmd::Sweep(args) => match sweep::run(&args, shutdown) {
+            Ok(runs) => Ending {
+                code: if runs.iter().all(|r| r.completed) {
+                    0
+                } else {
+                    1
+                },
+                stdout: format!(
+                    "{}sweep of {} runs in {}\n",
+                    sweep::table(&runs),
+                    runs.len(),
+                    args.out.display()
+                ),
+                stderr: String::new(),
+            },
+            Err(e) => Ending::error(&e),
+        },
+        Cmd::Run(args) => run_ending(&args, launcher::run(&args, shutdown)),
+    }
+}
+
+/// How `pacc run` ends with `result`.
+pub fn run_ending(args: &RunArgs, result: Result<Metrics>) -> Ending {
+    let metrics_path = args.out.join("metrics.json");
+    match result {
+        Ok(m) if m.completed => Ending::ok(format!(
+            "{}: completed, metrics in {}\n",
+            m.scenario,
+            metrics_path.display()
+        )),
+        Ok(m) => Ending {
+            code: 1,
+            stdout: String::new(),
+            stderr: format!(
+                "error: {} did not complete: {} (metrics in {})\n",
+                m.scenario,
+                m.stop_reason.unwrap_or_default(),
+                metrics_path.display()
+            ),
+        },
+        Err(e) => Ending::error(&e),
+    }
+}
+
+#[cfg(test)]
+#[path = "cli_tests.rs"]
+mod tests;

@@ -1,0 +1,89 @@
+//! A run's outputs after the children have stopped: `metrics.json`, the Fig. 5 plot of a walk,
+//! and the snapshot strip.
+
+use super::supervisor::Verdict;
+use crate::metrics::Metrics;
+use crate::recorder::Recorder;
+use anyhow::{Context, Result};
+use pacc_protocol::scenario::Scenario;
+use std::path::Path;
+use std::process::Command;
+
+/// Where a run's outputs go and what renders them.
+pub struct Outputs<'a> {
+    /// The output folder.
+    pub out: &'a Path,
+    /// The folder of the binaries (for `pacc-snapshots`).
+    pub bin_dir: &'a Path,
+    /// The sim-server's snapshots file.
+    pub snapshots_json: &'a Path,
+}
+
+impl Outputs<'_> {
+    /// Assembles the metrics of the run (from the supervisor's verdict and the recorded
+    /// series), writes the plot, the snapshots and `metrics.json`.
+    pub fn write(
+        &self,
+        world: &str,
+        scenario: &Scenario,
+        mut verdict: Verdict,
+        recorder: &Recorder,
+    ) -> Result<Metrics> {
+        let sim = verdict.sim_report(scenario);
+        let mut metrics = Metrics::assemble(
+            world,
+            &sim,
+            &verdict.agents,
+            verdict.processes,
+            verdict.problem,
+        );
+        metrics.add_force_analysis(&recorder.force_series, scenario.leader.start_delay_s + 2.0);
+        if recorder
+            .rows
+            .values()
+            .any(|r| r.iter().any(|t| t.controller == "walk"))
+        {
+            let roles = scenario
+                .robots
+                .iter()
+                .map(|r| (r.id, format!("{:?}", r.role).to_lowercase()))
+                .collect();
+            let margin = scenario.controller.walk.mpc.zmp_margin_m;
+            if let Err(e) =
+                crate::plots::fig5(&self.out.join("fig5.png"), &recorder.rows, &roles, margin)
+            {
+                tracing::warn!("plot not written: {e:#}");
+            }
+        }
+        render_snapshots(
+            self.bin_dir,
+            self.snapshots_json,
+            &self.out.join("snapshots.png"),
+        );
+        let path = self.out.join("metrics.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&metrics)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(metrics)
+    }
+}
+
+/// Renders the recorded snapshots into a numbered strip with `pacc-snapshots` (offscreen GL). A
+/// machine without EGL loses only the picture: failures are logged, the run stands.
+fn render_snapshots(bin_dir: &Path, json: &Path, png: &Path) {
+    if !json.exists() {
+        return;
+    }
+    let bin = bin_dir.join("pacc-snapshots");
+    match Command::new(&bin).arg(json).arg("--out").arg(png).output() {
+        Ok(o) if o.status.success() => tracing::info!("snapshots: {}", png.display()),
+        Ok(o) => tracing::warn!(
+            "snapshots not rendered ({}): {}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+                .lines()
+                .last()
+                .unwrap_or("")
+        ),
+        Err(e) => tracing::warn!("snapshots not rendered: {} ({e})", bin.display()),
+    }
+}
