@@ -148,3 +148,24 @@ fn a_run_ends_0_when_completed_1_when_not_2_on_an_error() {
         (2, "error: outer: inner\n")
     );
 }
+
+#[test]
+fn a_sweep_of_a_key_the_scenario_does_not_have_names_it_once() {
+    let out = temp_dir("sweep-key");
+    let e = pacc(&[
+        "sweep",
+        &shipped("stand.toml"),
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "controller.no_such_gain=1,2",
+    ]);
+    assert_eq!(e.code, 2, "{e:?}");
+    assert!(
+        e.stderr
+            .starts_with("error: the scenario with controller.no_such_gain = 1: "),
+        "{}",
+        e.stderr
+    );
+    assert_eq!(e.stderr.matches("unknown field").count(), 1, "{}", e.stderr);
+}

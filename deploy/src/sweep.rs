@@ -314,9 +314,8 @@ pub fn run(args: &SweepArgs, shutdown: &Shutdown) -> Result<Vec<SweepRun>> {
         }
         let variant = toml::to_string(&doc)?;
         let what: Vec<String> = combo.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        if let Err(e) = Scenario::from_toml(&variant) {
-            bail!("the scenario with {}: {e}", what.join(", "));
-        }
+        Scenario::from_toml(&variant)
+            .with_context(|| format!("the scenario with {}", what.join(", ")))?;
         variants.push((combo, variant));
     }
     std::fs::create_dir_all(&args.out)?;
