@@ -64,19 +64,27 @@ fn one<'a>(ini: &'a Ini, section: &str, key: &str, unit: &str) -> &'a str {
 }
 
 /// The long flags a binary accepts: its clap fields (`robot_id` -> `--robot-id`) in its
-/// main.rs (and router.rs for `pacc router`), plus the Zenoh flags every binary flattens in.
+/// main.rs or a cli.rs beside it (router.rs for `pacc router`), plus the Zenoh flags every
+/// binary flattens in.
 fn flags_of(binary: &str) -> BTreeSet<String> {
     let root = repo();
-    let mut sources = vec![root.join("deploy/src/net.rs")];
-    sources.push(match binary {
-        "pacc" => root.join("deploy/src/router.rs"),
-        "pacc-sim" => root.join("sim-server/src/main.rs"),
-        "pacc-agent" => root.join("agent/src/main.rs"),
-        "pacc-leader" => root.join("leader/src/main.rs"),
+    let mut sources = vec![root.join("runtime/src/net.rs")];
+    let dir = match binary {
+        "pacc" => {
+            sources.push(root.join("deploy/src/router.rs"));
+            None
+        }
+        "pacc-sim" => Some("sim-server/src"),
+        "pacc-agent" => Some("agent/node/src"),
+        "pacc-leader" => Some("leader/src"),
         other => panic!("{other} is not a binary of this workspace"),
-    });
+    };
+    if let Some(dir) = dir {
+        sources.push(root.join(dir).join("main.rs"));
+        sources.push(root.join(dir).join("cli.rs"));
+    }
     let mut flags = BTreeSet::new();
-    for src in sources {
+    for src in sources.into_iter().filter(|s| s.exists()) {
         let text = std::fs::read_to_string(&src).unwrap();
         // A field right after an `#[arg(long ...)]` attribute is a long flag.
         let mut long = false;
@@ -105,7 +113,7 @@ fn flags_of(binary: &str) -> BTreeSet<String> {
 /// The [[bin]] names declared by the workspace's crates.
 fn workspace_binaries() -> BTreeSet<String> {
     let mut bins = BTreeSet::new();
-    for krate in ["deploy", "sim-server", "agent", "leader"] {
+    for krate in ["deploy", "sim-server", "agent", "agent/node", "leader"] {
         let text = std::fs::read_to_string(repo().join(krate).join("Cargo.toml")).unwrap();
         let mut in_bin = false;
         for line in text.lines() {

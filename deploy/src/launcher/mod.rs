@@ -7,7 +7,6 @@
 //! a Zenoh peer that connects to it, listens on loopback itself, and finds the other peers by
 //! gossip, with multicast scouting off (nothing leaves the host). With `--zenoh-config FILE`
 //! every process uses that file instead.
-
 //!
 //! By idea: [`plan`] decides what starts (binaries, command lines, endpoints), [`child`] starts
 //! it, [`supervisor`] watches the children and decides the outcome, [`reports`] is what is
