@@ -10,9 +10,9 @@
 
 use crate::launcher::{self, LaunchOptions, RunArgs};
 use crate::metrics::Metrics;
-use pacc_runtime::process::Shutdown;
 use anyhow::{bail, Context, Result};
 use pacc_protocol::scenario::{Role, Scenario};
+use pacc_runtime::process::Shutdown;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -314,9 +314,8 @@ pub fn run(args: &SweepArgs, shutdown: &Shutdown) -> Result<Vec<SweepRun>> {
         }
         let variant = toml::to_string(&doc)?;
         let what: Vec<String> = combo.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        if let Err(e) = Scenario::from_toml(&variant) {
-            bail!("the scenario with {}: {e}", what.join(", "));
-        }
+        Scenario::from_toml(&variant)
+            .with_context(|| format!("the scenario with {}", what.join(", ")))?;
         variants.push((combo, variant));
     }
     std::fs::create_dir_all(&args.out)?;
