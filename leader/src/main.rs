@@ -6,7 +6,7 @@ use pacc_leader::zenoh_bus::ZenohBus;
 use pacc_protocol::keys::Keys;
 use pacc_protocol::scenario::{LeaderInput, Scenario};
 use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{init_logging, Shutdown};
+use pacc_runtime::process::{exit_status, init_logging, Shutdown};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use zenoh::Wait;
@@ -30,14 +30,7 @@ struct Cli {
 
 fn main() -> ExitCode {
     init_logging();
-    match lead(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            // Once, with its causes on one line.
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    exit_status(lead(Cli::parse()))
 }
 
 fn lead(cli: Cli) -> Result<()> {

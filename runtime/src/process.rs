@@ -68,3 +68,15 @@ impl BadMessages {
         self.count
     }
 }
+
+/// A process's exit status from its top-level result: on error the message and its causes are
+/// printed once, on one line (`error: what: why`), and the status is 1.
+pub fn exit_status(result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

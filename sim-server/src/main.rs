@@ -4,9 +4,10 @@ use clap::Parser;
 use pacc_protocol::keys::Keys;
 use pacc_protocol::scenario::Scenario;
 use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{init_logging, Shutdown};
+use pacc_runtime::process::{exit_status, init_logging, Shutdown};
 use pacc_sim::server::{serve, SimOptions};
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 /// Runs the MuJoCo world of a scenario, stepping it with the agents over Zenoh.
 #[derive(Parser, Debug)]
@@ -42,9 +43,12 @@ fn write(path: &Path, json: String) -> Result<()> {
     std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     init_logging();
-    let cli = Cli::parse();
+    exit_status(simulate(Cli::parse()))
+}
+
+fn simulate(cli: Cli) -> Result<()> {
     let shutdown = Shutdown::install()?;
     let mut scenario = Scenario::from_path(&cli.scenario)?;
     if let Some(d) = cli.duration_s {

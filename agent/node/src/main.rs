@@ -8,8 +8,9 @@ use pacc_protocol::keys::Keys;
 use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::RobotId;
 use pacc_runtime::net::ZenohArgs;
-use pacc_runtime::process::{init_logging, Shutdown};
+use pacc_runtime::process::{exit_status, init_logging, Shutdown};
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 mod zenoh_bus;
 
@@ -30,9 +31,12 @@ struct Cli {
     zenoh: ZenohArgs,
 }
 
-fn main() -> Result<()> {
+fn main() -> ExitCode {
     init_logging();
-    let cli = Cli::parse();
+    exit_status(drive(Cli::parse()))
+}
+
+fn drive(cli: Cli) -> Result<()> {
     let shutdown = Shutdown::install()?;
     let scenario = Scenario::from_path(&cli.scenario)?;
     let id = RobotId(cli.robot_id);
