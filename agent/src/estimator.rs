@@ -9,6 +9,7 @@ use crate::kinematics::LegKinematics;
 use crate::model::BodyModel;
 use nalgebra::{Matrix3, Vector3};
 use pacc_protocol::messages::sim_to_agent::SensorFrame;
+use pacc_protocol::robot::RobotDescription;
 
 /// Everything the controllers need about the robot at one tick.
 #[derive(Debug, Clone)]
@@ -76,5 +77,32 @@ pub fn estimate(frame: &SensorFrame, kin: &LegKinematics, model: &BodyModel) -> 
         feet_w: feet_b.map(|p| base_pos + rot * p),
         contact: frame.foot_contact,
         foot_force_w: frame.foot_force_b_n.map(|f| rot * Vector3::from(f)),
+    }
+}
+
+/// A robot standing still at the origin in its home pose at time `t` (all feet down): the
+/// synthetic state of the MPC's tests, benchmark and QP dump.
+pub fn standing_estimate(robot: &RobotDescription, model: &BodyModel, t: f64) -> Estimate {
+    let kin = LegKinematics::new(robot);
+    let base = Vector3::new(0.0, 0.0, robot.home_base_height_m());
+    let q = [robot.home_q_rad; 4];
+    let (feet_b, jac) = kin.all_feet(&q);
+    Estimate {
+        t_s: t,
+        rot: Matrix3::identity(),
+        rpy: Vector3::zeros(),
+        omega_b: Vector3::zeros(),
+        base_pos: base,
+        base_vel: Vector3::zeros(),
+        com: base + model.com_offset_b,
+        com_vel: Vector3::zeros(),
+        q,
+        dq: [[0.0; 3]; 4],
+        feet_b,
+        jac,
+        feet_w: feet_b.map(|p| base + p),
+        contact: [true; 4],
+        // The MPC does not read the foot force sensors.
+        foot_force_w: [Vector3::zeros(); 4],
     }
 }

@@ -7,7 +7,6 @@
 //! ## Layout
 //! - [`geometry`]: rotations and frames, the one copy every module uses.
 //! - [`kinematics`]: analytic leg kinematics and Jacobians of the Aliengo-class leg.
-//! - [`legdyn`]: one leg's mass matrix and Coriolis torques, for the swing feed-forward.
 //! - [`model`]: the single-rigid-body numbers (mass, CoM offset, inertia, home feet).
 //! - [`estimator`]: the state estimate from the robot's own sensors.
 //! - [`gait`]: periodic gait scheduler, contact flags δ over the horizon.
@@ -35,7 +34,6 @@ pub mod gait_clock;
 pub mod geometry;
 pub mod guidance;
 pub mod kinematics;
-pub mod legdyn;
 pub mod locomotion;
 pub mod lowlevel;
 pub mod model;

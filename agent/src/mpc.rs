@@ -15,7 +15,6 @@
 //! - [`problem`]: the variable layout of one contact pattern and the assembly of P, q, A, b.
 //! - [`solver`]: one clarabel solver per contact pattern, refreshed with `update_*`.
 
-pub mod naive;
 pub mod problem;
 pub mod solver;
 

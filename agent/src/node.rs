@@ -15,7 +15,6 @@ use crate::cmd_vel::WindowStore;
 use crate::estimator::{estimate, Estimate};
 use crate::guidance::Guidance;
 use crate::kinematics::LegKinematics;
-use crate::legdyn::LegDynamics;
 use crate::locomotion::{Locomotion, WalkDiag};
 use crate::model::BodyModel;
 use crate::mpc::{MpcInput, MpcPlan, MpcStatus};
@@ -25,7 +24,7 @@ use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::Telemetry;
 use pacc_protocol::messages::sim_to_agent::SensorFrame;
-use pacc_protocol::scenario::{ControllerKind, MpcKind, Payload, Role, Scenario, StepMode};
+use pacc_protocol::scenario::{ControllerKind, Payload, Role, Scenario, StepMode};
 use pacc_protocol::RobotId;
 use thiserror::Error;
 
@@ -120,10 +119,7 @@ impl Agent {
         let controller = match c.kind {
             ControllerKind::Stand => Controller::Stand(stand),
             ControllerKind::Walk => Controller::Walk(
-                Box::new(
-                    Locomotion::new(model.clone(), c.walk.clone(), c.mpc == MpcKind::Pacc)
-                        .with_leg_dynamics(LegDynamics::new(&scenario.robot)),
-                ),
+                Box::new(Locomotion::new(model.clone(), c.walk.clone(), c.mpc)),
                 stand,
             ),
         };
@@ -288,7 +284,7 @@ impl Agent {
                 stance: walk_diag.as_ref().map_or([true; 4], |d| d.stance),
                 foot_contact: est.contact,
                 late_feet: walk_diag.as_ref().map_or([false; 4], |d| d.late),
-                gait_held: walk_diag.as_ref().is_some_and(|d| d.gait_held),
+                gait_held: false,
                 normal_force_n: walk_diag.as_ref().map(|d| d.normal_force_n),
                 mpc_zmp_slack_m: walk_diag.as_ref().and_then(|d| d.plan_zmp_slack_m),
                 clipped_joints: walk_diag.as_ref().map_or(0, |d| d.clipped_joints),

@@ -6,18 +6,18 @@ use pacc_agent::locomotion::Locomotion;
 use pacc_agent::model::BodyModel;
 use pacc_agent::mpc::solver::Mpc;
 use pacc_agent::mpc::MpcStatus;
-use pacc_protocol::controller::WalkSettings;
+use pacc_protocol::controller::{MpcKind, WalkSettings};
 use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
 
-use pacc_agent::mpc::naive::standing_estimate;
+use pacc_agent::estimator::standing_estimate;
 
 #[test]
 fn crawl_plans_carry_the_weight_respect_friction_and_keep_footholds_nominal() {
     let robot = RobotDescription::aliengo();
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
     let settings = WalkSettings::default();
-    let mut loco = Locomotion::new(model.clone(), settings.clone(), true);
+    let mut loco = Locomotion::new(model.clone(), settings.clone(), MpcKind::Pacc);
     let mut mpc = Mpc::new(loco.mpc_model(), settings.mpc.clone());
     let weight = model.mass_kg * 9.81;
     // The gait starts at t = 0.5 s and the first foot lifts at 0.7 s: a robot standing still at

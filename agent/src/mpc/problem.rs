@@ -126,9 +126,6 @@ impl Layout {
         if settings.torque_limits {
             n_ineq += 6 * torque_limited_stages(contacts, stance_now).count();
         }
-        if settings.total_normal_force_max_fraction.is_some() {
-            n_ineq += contacts.iter().filter(|c| c.contains(&true)).count();
-        }
         if settings.total_normal_force_min_fraction.is_some() {
             n_ineq += contacts
                 .iter()
@@ -206,7 +203,7 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Where stage k's dynamics rows and state columns are.
-pub(crate) struct StageColumns {
+pub struct StageColumns {
     /// First row of the stage's 12 base-state equations.
     pub row: usize,
     /// First column of x_{k+1}.
@@ -217,7 +214,7 @@ pub(crate) struct StageColumns {
 
 /// What eq. (9)'s base rows need from one solve, whatever the QP layout (the tuned layout here,
 /// the naive one in `naive.rs`).
-pub(crate) struct BaseDynamics<'a> {
+pub struct BaseDynamics<'a> {
     input: &'a MpcInput,
     dt: f64,
     m: f64,
@@ -227,7 +224,8 @@ pub(crate) struct BaseDynamics<'a> {
 }
 
 impl<'a> BaseDynamics<'a> {
-    pub(crate) fn new(input: &'a MpcInput, model: &MpcModel, dt: f64) -> Self {
+    /// The rows' data for `input`, `model` and the stage length `dt`.
+    pub fn new(input: &'a MpcInput, model: &MpcModel, dt: f64) -> Self {
         Self {
             input,
             dt,
@@ -247,7 +245,7 @@ impl<'a> BaseDynamics<'a> {
     /// eq. (11)–(14) eliminated as d_lin,xy = f⁰ − k̄ (r_k − r⁰), d_ang,z = τ⁰_z − ‖Δ‖² k̄_sy
     /// (ψ_k − ψ⁰). Returns M = dt I⁻¹ Rᵀ, which maps a moment to the ω increment, for the
     /// caller's force and foot columns.
-    pub(crate) fn rows(
+    pub fn rows(
         &self,
         a: &mut Vec<(usize, usize, f64)>,
         b: &mut [f64],
@@ -515,20 +513,8 @@ pub fn assemble(
             }
         }
     }
-    // ---- The stage's load: Σ f_z ≤ c (m g − f⁰_z), eq. (15)'s denominator ----
-    if let Some(c) = s.total_normal_force_max_fraction {
-        for forces in &layout.force_var {
-            if forces.iter().all(Option::is_none) {
-                continue;
-            }
-            for fv in forces.iter().flatten() {
-                a.push((row, fv + 2, 1.0));
-            }
-            b[row] = c * den;
-            row += 1;
-        }
-    }
-    // ---- …and Σ f_z ≥ c (m g − f⁰_z) on stages with at least two stance feet ----
+    // ---- The stage's load: Σ f_z ≥ c (m g − f⁰_z), eq. (15)'s denominator, on stages with at
+    // least two stance feet ----
     if let Some(c) = s.total_normal_force_min_fraction {
         for (k, forces) in layout.force_var.iter().enumerate() {
             if !min_load_bound_applies(&layout.contacts[k]) {

@@ -242,10 +242,11 @@ fn failed_plan(input: &MpcInput, start: Instant) -> MpcPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::estimator::standing_estimate;
     use crate::locomotion::{Locomotion, WalkSettings};
     use crate::model::BodyModel;
-    use crate::mpc::naive::standing_estimate;
     use crate::mpc::problem::torque_limited_stages;
+    use pacc_protocol::controller::MpcKind;
     use pacc_protocol::robot::{leg_sign_y, ArmDescription, RobotDescription};
     use pacc_protocol::scenario::ArmMount;
 
@@ -265,7 +266,7 @@ mod tests {
             let robot = RobotDescription::aliengo();
             let body = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
             let settings = WalkSettings::default();
-            let mut loco = Locomotion::new(body.clone(), settings.clone(), false);
+            let mut loco = Locomotion::new(body.clone(), settings.clone(), MpcKind::Plain);
             let _ = loco.mpc_input(&standing_estimate(&robot, &body, 0.0), 0.0, Self::CMD, None);
             Self {
                 robot,
@@ -347,24 +348,6 @@ mod tests {
         let plan = Mpc::new(w.loco.mpc_model(), bounded(settings.mpc.clone())).solve(&input);
         assert_eq!(plan.status, MpcStatus::Solved);
         (body.mass_kg * 9.81, sums(&free), sums(&plan), plan.contacts)
-    }
-
-    /// A trunk sinking at 0.5 m/s makes the free plan push with more than 1.3 m·g at its first
-    /// stage; with `total_normal_force_max_fraction = 1.1` no stage's normal forces sum to more
-    /// than 1.1 m·g, and the first still carries the weight.
-    #[test]
-    fn the_normal_force_sum_bound_caps_every_stage() {
-        let (weight, free, got, _) = normal_force_sums(-0.5, |s| MpcSettings {
-            total_normal_force_max_fraction: Some(1.1),
-            ..s
-        });
-        assert!(free[0] > 1.3 * weight, "{} N of {weight} N", free[0]);
-        assert!(
-            got.iter().all(|s| *s <= 1.1 * weight + 1e-3),
-            "{got:?} against {}",
-            1.1 * weight
-        );
-        assert!(got[0] > 1.05 * weight, "{} N", got[0]);
     }
 
     /// A trunk rising at 0.5 m/s makes the free plan carry less than 0.7 m·g at its first stage

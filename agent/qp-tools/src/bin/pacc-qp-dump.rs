@@ -11,15 +11,16 @@
 //! dumped tick (the controller time is `gait_start_s + t`).
 
 use clap::Parser;
+use pacc_agent::estimator::standing_estimate;
 use pacc_agent::locomotion::Locomotion;
 use pacc_agent::model::BodyModel;
-use pacc_agent::mpc::naive::{
-    naive_layout_json, naive_qp, qp_json, standing_estimate, tuned_layout_json,
-};
 use pacc_agent::mpc::solver::Mpc;
+use pacc_protocol::controller::MpcKind;
 use pacc_protocol::controller::WalkSettings;
 use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
+use pacc_qp_tools::json::{naive_layout_json, qp_json, tuned_layout_json};
+use pacc_qp_tools::naive_qp;
 
 #[derive(Parser, Debug)]
 #[command(about = "Dump one tick's MPC QP (clarabel form) as JSON on stdout")]
@@ -40,7 +41,7 @@ fn main() {
     let robot = RobotDescription::aliengo();
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
     let settings = WalkSettings::default();
-    let mut loco = Locomotion::new(model.clone(), settings.clone(), true);
+    let mut loco = Locomotion::new(model.clone(), settings.clone(), MpcKind::Pacc);
     let cmd = [args.vx, 0.0, 0.0];
     let _ = loco.mpc_input(&standing_estimate(&robot, &model, 0.0), 0.0, cmd, None);
     let t = settings.gait_start_s + args.t_s;

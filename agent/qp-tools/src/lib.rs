@@ -1,6 +1,6 @@
 //! The NAIVE formulation of the same MPC problem, for comparison with the tuned one of
-//! [`super::problem`] (benchmark `agent/benches/mpc.rs`, dump `pacc-qp-dump --naive`). Not
-//! used by the agent. It has no joint torque rows: compare it with `torque_limits` off (the
+//! `pacc_agent::mpc::problem` (benchmark `agent/qp-tools/benches/mpc.rs`, dump
+//! `pacc-qp-dump --naive`). Not used by the agent. It has no joint torque rows: compare it with `torque_limits` off (the
 //! default).
 //!
 //! Built from the same [`MpcInput`], with the same SRBD linearization, constraints and weights,
@@ -28,21 +28,16 @@
 //! foothold variable; swing-foot velocities carry a small cost (1e-4) and a loose bound; the
 //! foothold z is a variable weighted like x, y instead of fixed.
 //!
-//! The module also holds the small helpers the benchmark and the dump share: a synthetic
-//! standing [`Estimate`] and the JSON writer of one QP.
+//! [`json`] writes one QP and its layouts as JSON, for the dump.
 
-use super::problem::{BaseDynamics, Layout, QpData, StageColumns, CCW_LEGS};
-use super::solver::{diagonal_csc, triplets_to_csc};
-use super::{MpcInput, MpcModel, MpcSettings, MpcStatus};
-use crate::estimator::Estimate;
-use crate::geometry::GRAVITY_M_S2;
-use crate::kinematics::LegKinematics;
-use crate::model::BodyModel;
-use clarabel::algebra::CscMatrix;
+pub mod json;
+
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::{Matrix3, Vector2, Vector3};
-use pacc_protocol::robot::RobotDescription;
-use std::fmt::Write as _;
+use pacc_agent::geometry::GRAVITY_M_S2;
+use pacc_agent::mpc::problem::{BaseDynamics, QpData, StageColumns, CCW_LEGS};
+use pacc_agent::mpc::solver::{diagonal_csc, triplets_to_csc};
+use pacc_agent::mpc::{MpcInput, MpcModel, MpcSettings, MpcStatus};
 use std::time::Instant;
 
 /// Weight on each foot-velocity component.
@@ -111,7 +106,7 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Whether `leg` touches down at stage `k` (in contact at k, not before).
-fn lands(input: &MpcInput, k: usize, leg: usize) -> bool {
+pub fn lands(input: &MpcInput, k: usize, leg: usize) -> bool {
     let prev = if k == 0 {
         input.stance_now[leg]
     } else {
@@ -120,7 +115,7 @@ fn lands(input: &MpcInput, k: usize, leg: usize) -> bool {
     input.contacts[k][leg] && !prev
 }
 
-/// Fills `out` with the naive QP of `input` (same conventions as [`super::problem::assemble`]:
+/// Fills `out` with the naive QP of `input` (same conventions as `pacc_agent::mpc::problem::assemble`:
 /// A z + s = b, zero cone for the first `n_eq` rows, nonnegative cone for the rest, P diagonal).
 pub fn assemble_naive(
     layout: &NaiveLayout,
@@ -457,248 +452,5 @@ pub fn solve_naive(
         footholds,
         iterations: sol.iterations,
         solve_time_s: start.elapsed().as_secs_f64(),
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Shared by the benchmark and `pacc-qp-dump`.
-
-/// A robot standing still at the origin in its home pose at time `t` (all feet down): the
-/// synthetic state of `agent/tests/mpc_qp.rs`.
-pub fn standing_estimate(robot: &RobotDescription, model: &BodyModel, t: f64) -> Estimate {
-    let kin = LegKinematics::new(robot);
-    let base = Vector3::new(0.0, 0.0, robot.home_base_height_m());
-    let q = [robot.home_q_rad; 4];
-    let (feet_b, jac) = kin.all_feet(&q);
-    Estimate {
-        t_s: t,
-        rot: Matrix3::identity(),
-        rpy: Vector3::zeros(),
-        omega_b: Vector3::zeros(),
-        base_pos: base,
-        base_vel: Vector3::zeros(),
-        com: base + model.com_offset_b,
-        com_vel: Vector3::zeros(),
-        q,
-        dq: [[0.0; 3]; 4],
-        feet_b,
-        jac,
-        feet_w: feet_b.map(|p| base + p),
-        contact: [true; 4],
-        // The MPC does not read the foot force sensors.
-        foot_force_w: [Vector3::zeros(); 4],
-    }
-}
-
-fn json_f64s(v: &[f64]) -> String {
-    let mut s = String::with_capacity(v.len() * 12 + 2);
-    s.push('[');
-    for (i, x) in v.iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        if x.is_finite() {
-            let _ = write!(s, "{x:?}");
-        } else {
-            s.push_str("null");
-        }
-    }
-    s.push(']');
-    s
-}
-
-fn json_usizes(v: &[usize]) -> String {
-    let items: Vec<String> = v.iter().map(|x| x.to_string()).collect();
-    format!("[{}]", items.join(","))
-}
-
-fn json_opt(v: Option<usize>) -> String {
-    v.map_or("null".to_string(), |x| x.to_string())
-}
-
-fn json_csc(c: &CscMatrix<f64>) -> String {
-    format!(
-        "{{\"m\":{},\"n\":{},\"colptr\":{},\"rowval\":{},\"nzval\":{}}}",
-        c.m,
-        c.n,
-        json_usizes(&c.colptr),
-        json_usizes(&c.rowval),
-        json_f64s(&c.nzval)
-    )
-}
-
-/// One QP as a JSON object: `P` (upper triangle) and `A` as CSC (0-based `colptr`, `rowval`,
-/// `nzval`, `m`, `n`), `q`, `b`, the cones of A z + s = b, s ∈ K, the sizes, and `layout`
-/// (a JSON value describing where the variables and rows are) and `meta` (a JSON object of
-/// extra fields, merged in).
-pub fn qp_json(
-    formulation: &str,
-    n_eq: usize,
-    n_ineq: usize,
-    data: &QpData,
-    layout: &str,
-    meta: &str,
-) -> String {
-    let n = data.p_diag.len();
-    let m = n_eq + n_ineq;
-    let (a, _) = triplets_to_csc(m, n, &data.a);
-    let p = diagonal_csc(&data.p_diag);
-    let meta = meta
-        .trim()
-        .trim_start_matches('{')
-        .trim_end_matches('}')
-        .trim();
-    let meta = if meta.is_empty() {
-        String::new()
-    } else {
-        format!("{meta},")
-    };
-    format!(
-        "{{\"formulation\":\"{formulation}\",{meta}\"n\":{n},\"m\":{m},\"n_eq\":{n_eq},\"n_ineq\":{n_ineq},\
-         \"nnz_A\":{},\"cones\":[{{\"type\":\"zero\",\"dim\":{n_eq}}},{{\"type\":\"nonnegative\",\"dim\":{n_ineq}}}],\
-         \"layout\":{layout},\"P\":{},\"q\":{},\"A\":{},\"b\":{}}}",
-        a.nzval.len(),
-        json_csc(&p),
-        json_f64s(&data.q),
-        json_csc(&a),
-        json_f64s(&data.b)
-    )
-}
-
-fn json_contacts(c: &[[bool; 4]]) -> String {
-    let items: Vec<String> = c
-        .iter()
-        .map(|s| format!("[{},{},{},{}]", s[0], s[1], s[2], s[3]))
-        .collect();
-    format!("[{}]", items.join(","))
-}
-
-/// The variable and row layout of a tuned (per-pattern) QP as JSON.
-pub fn tuned_layout_json(layout: &Layout) -> String {
-    let stages: Vec<String> = (0..layout.n_y)
-        .map(|k| {
-            let f: Vec<String> = layout.force_var[k].iter().map(|v| json_opt(*v)).collect();
-            format!(
-                "{{\"force_var\":[{}],\"slack_var\":{},\"state_var\":{}}}",
-                f.join(","),
-                json_opt(layout.slack_var[k]),
-                layout.state_var[k]
-            )
-        })
-        .collect();
-    let landings: Vec<String> = layout
-        .landings
-        .iter()
-        .map(|l| {
-            format!(
-                "{{\"leg\":{},\"stage\":{},\"var\":{}}}",
-                l.leg, l.stage, l.var
-            )
-        })
-        .collect();
-    let n_friction = 6 * layout.force_var.iter().flatten().flatten().count();
-    let n_box = 4 * layout.landings.len();
-    let s = layout.stance_now;
-    format!(
-        "{{\"legs\":[\"FL\",\"FR\",\"RL\",\"RR\"],\"n_y\":{},\"stance_now\":[{},{},{},{}],\"contacts\":{},\
-         \"variables\":\"per stage k: f_(k,leg) xyz for stance legs, ZMP slack where >= 3 stance feet, x_(k+1) = [theta, r, omega_B, rdot]; then one foothold (x, y) per landing\",\
-         \"stages\":[{}],\"landings\":[{}],\
-         \"rows\":{{\"dynamics\":[0,{}],\"friction_and_force_bounds\":[{},{}],\"zmp\":[{},{}],\"foothold_box\":[{},{}]}}}}",
-        layout.n_y,
-        s[0],
-        s[1],
-        s[2],
-        s[3],
-        json_contacts(&layout.contacts),
-        stages.join(","),
-        landings.join(","),
-        layout.n_eq,
-        layout.n_eq,
-        layout.n_eq + n_friction,
-        layout.n_eq + n_friction,
-        layout.n_eq + layout.n_ineq - n_box,
-        layout.n_eq + layout.n_ineq - n_box,
-        layout.n_eq + layout.n_ineq
-    )
-}
-
-/// The variable and row layout of the naive QP as JSON.
-pub fn naive_layout_json(layout: &NaiveLayout, input: &MpcInput) -> String {
-    let s = input.stance_now;
-    format!(
-        "{{\"legs\":[\"FL\",\"FR\",\"RL\",\"RR\"],\"n_y\":{},\"stance_now\":[{},{},{},{}],\"contacts\":{},\
-         \"variables\":\"stage k occupies [{v}k, {v}k+{v}): forces f_(k,leg) xyz at +3 leg, foot velocities v_(k,leg) at +12+3 leg, x_(k+1) = [theta, r, omega_B, rdot] at +24, feet p_(k+1,leg) at +36+3 leg, ZMP slack at +48\",\
-         \"stage_vars\":{v},\
-         \"rows\":\"equalities: stage k at [{e}k, {e}k+{e}): 12 base dynamics then 12 foot dynamics; inequalities from {n_eq}: stage k at {n_eq}+[{i}k, {i}k+{i}): per leg 4 pyramid + (-fz <= 0) + (fz <= delta fmax), per leg and axis v <= ub and -v <= ub, 4 ZMP edges (starting at FL, RL, RR, FR), slack >= 0, per leg the foothold box on p_(k+1) x and y (+, -), active when k+1 is its landing stage\",\
-         \"stage_eq\":{e},\"stage_ineq\":{i}}}",
-        layout.n_y,
-        s[0],
-        s[1],
-        s[2],
-        s[3],
-        json_contacts(&input.contacts),
-        v = NaiveLayout::STAGE_VARS,
-        e = NaiveLayout::STAGE_EQ,
-        i = NaiveLayout::STAGE_INEQ,
-        n_eq = layout.n_eq(),
-    )
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::locomotion::{Locomotion, WalkSettings};
-    use crate::mpc::solver::Mpc;
-    use pacc_protocol::robot::ArmDescription;
-    use pacc_protocol::scenario::ArmMount;
-
-    /// Both formulations solved tight give the same first-stage forces, except where a foot
-    /// touches down at stage 0 (p₀ is data here, a foothold variable in the tuned QP).
-    #[test]
-    fn naive_and_tuned_agree_on_the_first_stage_forces() {
-        let robot = RobotDescription::aliengo();
-        let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
-        let settings = WalkSettings::default();
-        let tight = MpcSettings {
-            tolerance: 1e-8,
-            max_iterations: 200,
-            ..settings.mpc.clone()
-        };
-        let mut loco = Locomotion::new(model.clone(), settings.clone(), false);
-        let mm = loco.mpc_model();
-        let mut mpc = Mpc::new(mm.clone(), tight.clone());
-        let cmd = [0.2, 0.0, 0.0];
-        let _ = loco.mpc_input(&standing_estimate(&robot, &model, 0.0), 0.0, cmd, None);
-        let mut compared = 0;
-        for step in 1..=24 {
-            let t = 0.1 * step as f64;
-            let input = loco.mpc_input(&standing_estimate(&robot, &model, t), t, cmd, None);
-            if (0..4).any(|l| lands(&input, 0, l)) {
-                continue;
-            }
-            let tuned = mpc.solve(&input);
-            let naive = solve_naive(
-                &input,
-                &mm,
-                &tight,
-                DefaultSettings {
-                    verbose: false,
-                    ..DefaultSettings::default()
-                },
-            );
-            assert_eq!(tuned.status, MpcStatus::Solved, "t = {t}");
-            assert_eq!(naive.status, MpcStatus::Solved, "t = {t}");
-            for leg in 0..4 {
-                let d = (tuned.forces[0][leg] - naive.first_stage_forces()[leg]).norm();
-                assert!(
-                    d < 0.05,
-                    "t = {t} leg {leg}: tuned {} naive {} ({d} N)",
-                    tuned.forces[0][leg],
-                    naive.forces[0][leg]
-                );
-            }
-            compared += 1;
-        }
-        assert!(compared >= 20, "{compared} instances compared");
     }
 }

@@ -11,28 +11,30 @@
 //! - (a) the tuned solver, one cached solver per contact pattern (cache warmed once);
 //! - (a') the same with the joint torque rows of the stance feet (`mpc.torque_limits`);
 //! - (b) the tuned formulation with a new solver each solve;
-//! - (c) the naive formulation (`mpc::naive`) with clarabel's default settings (verbose off);
+//! - (c) the naive formulation (`pacc_qp_tools`) with clarabel's default settings (verbose off);
 //! - (c') the naive formulation with the tuned clarabel settings, to separate formulation from settings;
 //! - (d) the reference: the tuned formulation solved to 1e-8 (200 iterations allowed).
 //!
 //! Force differences are per instance the largest |f₀,leg − f₀,leg(d)| (Euclidean, N) over
 //! the four legs, then the median and the maximum over the instances.
 //!
-//! `cargo bench -p pacc-agent --bench mpc`
+//! `cargo bench -p pacc-qp-tools --bench mpc`
 
 use clarabel::solver::DefaultSettings;
 use nalgebra::{Matrix3, Vector3};
+use pacc_agent::estimator::standing_estimate;
 use pacc_agent::estimator::Estimate;
 use pacc_agent::gait::{Gait, LegPhase};
 use pacc_agent::geometry::{rot_x, rot_y, rot_z, GRAVITY_M_S2};
 use pacc_agent::locomotion::{GaitKind, Locomotion, WalkSettings};
 use pacc_agent::model::BodyModel;
-use pacc_agent::mpc::naive::{solve_naive, standing_estimate, NaiveLayout};
 use pacc_agent::mpc::problem::{euler_rate_matrix, Layout};
 use pacc_agent::mpc::solver::{clarabel_settings, Mpc};
 use pacc_agent::mpc::{MpcInput, MpcModel, MpcPlan, MpcSettings, MpcStatus};
+use pacc_protocol::controller::MpcKind;
 use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
+use pacc_qp_tools::{solve_naive, NaiveLayout};
 use std::collections::HashSet;
 use std::time::Instant;
 
@@ -142,7 +144,7 @@ struct Recording {
 
 /// Runs the toy closed loop and returns the MPC instances it solved.
 fn record(robot: &RobotDescription, model: &BodyModel, settings: &WalkSettings) -> Recording {
-    let mut loco = Locomotion::new(model.clone(), settings.clone(), false);
+    let mut loco = Locomotion::new(model.clone(), settings.clone(), MpcKind::Plain);
     let mm = loco.mpc_model();
     let mut mpc = Mpc::new(mm.clone(), settings.mpc.clone());
     let gait = match settings.gait {
@@ -357,7 +359,7 @@ fn main() {
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Front);
     let settings = WalkSettings::default();
     let s_mpc = settings.mpc.clone();
-    let mm = Locomotion::new(model.clone(), settings.clone(), false).mpc_model();
+    let mm = Locomotion::new(model.clone(), settings.clone(), MpcKind::Plain).mpc_model();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!("mpc bench: horizon {} × {} s, crawl at {VX_M_S} m/s, one thread; load average at start: {}", s_mpc.horizon, s_mpc.dt_s, load.trim());
 

@@ -1,0 +1,1 @@
+//! Tests of the controller settings: validation, presets, and the commented defaults file.
