@@ -38,7 +38,7 @@ pub fn swing_torques(
 /// guard angle, and a damper while the thigh still turns further back. The Cartesian PD's grip
 /// of the thigh scales with the square of the foot's lever about it, so a leg folded with the
 /// foot near the hip barely holds its thigh; a thigh swinging back fast then carries on over the
-/// top (the 4.5 s rr-rigid run: 13 rad/s, past 4 rad, the hip at its limit; RESULTS.md).
+/// top, the knee above the hip, and the foot never comes down.
 fn thigh_guard(est: &Estimate, leg: usize, gains: &LowLevelGains) -> Vector3<f64> {
     let (q, dq) = (est.q[leg][1], est.dq[leg][1]);
     match gains.swing_thigh_guard_rad {

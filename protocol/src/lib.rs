@@ -13,7 +13,8 @@
 //! - [`messages`]: message structs, one module per direction.
 //! - [`robot`]: the robot and PACC-arm description (Aliengo-class numbers by default), shared by the
 //!   sim-server (to build the MuJoCo world) and the agent (its kinematic model).
-//! - [`controller`]: the agents' controller settings (gait, MPC weights, low-level gains).
+//! - [`controller`]: the agents' controller settings (gait, MPC weights, low-level gains, follower
+//!   guidance), each struct with its `validate`, and the named walk presets.
 //! - [`scenario`]: the TOML scenario file, parsed with serde and validated field by field.
 #![warn(missing_docs)]
 

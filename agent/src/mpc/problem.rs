@@ -580,22 +580,3 @@ pub fn states(layout: &Layout, z: &[f64]) -> Vec<BaseState> {
         .map(|&v| BaseState::from_slice(&z[v..v + 12]))
         .collect()
 }
-
-#[cfg(test)]
-mod tests {
-    use super::lateral_axis;
-    use std::f64::consts::{FRAC_PI_2, PI};
-
-    #[test]
-    fn the_outward_axis_follows_the_heading() {
-        // Heading +x: the left legs (FL, RL) point to +y, the right ones to −y.
-        assert_eq!(lateral_axis(0.0, 0), (1, 1.0));
-        assert_eq!(lateral_axis(0.0, 3), (1, -1.0));
-        // Heading −x (the return lane): mirrored.
-        assert_eq!(lateral_axis(PI, 2), (1, -1.0));
-        assert_eq!(lateral_axis(-PI, 1), (1, 1.0));
-        // Heading +y: the left is −x.
-        assert_eq!(lateral_axis(FRAC_PI_2, 0), (0, -1.0));
-        assert_eq!(lateral_axis(FRAC_PI_2, 1), (0, 1.0));
-    }
-}

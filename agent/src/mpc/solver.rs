@@ -413,4 +413,19 @@ mod tests {
             "inward moves with the bound at 0: {bounded:?}"
         );
     }
+
+    #[test]
+    fn the_outward_axis_follows_the_heading() {
+        use crate::mpc::problem::lateral_axis;
+        use std::f64::consts::{FRAC_PI_2, PI};
+        // Heading +x: the left legs (FL, RL) point to +y, the right ones to −y.
+        assert_eq!(lateral_axis(0.0, 0), (1, 1.0));
+        assert_eq!(lateral_axis(0.0, 3), (1, -1.0));
+        // Heading −x (the return lane): mirrored.
+        assert_eq!(lateral_axis(PI, 2), (1, -1.0));
+        assert_eq!(lateral_axis(-PI, 1), (1, 1.0));
+        // Heading +y: the left is −x.
+        assert_eq!(lateral_axis(FRAC_PI_2, 0), (0, -1.0));
+        assert_eq!(lateral_axis(FRAC_PI_2, 1), (0, 1.0));
+    }
 }
