@@ -334,24 +334,11 @@ impl Locomotion {
             late[l].is_some() || matches!(phases[l], LegPhase::Stance { .. })
         });
         let n_stance = stance.iter().filter(|s| **s).count().max(1) as f64;
-        let dt = self.settings.mpc.dt_s;
-        let horizon_s = self.settings.mpc.horizon as f64 * dt;
         self.update_terrain(est, t, &stance);
         let ground = self.ground(est, &stance).height_at(est.com.xy());
         let dpa = self.delta_pa(est, arm, ground);
         let vel_z = self.vertical_velocity(est, cmd);
-        let plan = self.plan.as_ref().filter(|(tp, _)| t - tp < horizon_s);
-        let planned_force: [Option<Vector3<f64>>; 4] = std::array::from_fn(|leg| {
-            plan.and_then(|(tp, p)| planned_force(p, p.stage_at(*tp, t, dt), leg))
-        });
-        let planned_foothold = plan.map(|(_, p)| p.footholds);
-        let plan_zmp_slack_m =
-            plan.filter(|_| self.settings.mpc.zmp_enabled)
-                .and_then(|(tp, p)| {
-                    let j = p.stage_at(*tp, t, dt);
-                    let constrained = p.contacts.get(j)?.iter().filter(|c| **c).count() >= 3;
-                    p.zmp_slack.get(j).copied().filter(|_| constrained)
-                });
+        let plan = self.plan_now(t);
         let mut tau = [0.0; 12];
         let mut f_sum = Vector3::zeros();
         for leg in 0..4 {
@@ -365,7 +352,7 @@ impl Locomotion {
                     self.touch.stance(leg);
                     let nominal =
                         Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
-                    let f = planned_force[leg].unwrap_or(nominal);
+                    let f = plan.force[leg].unwrap_or(nominal);
                     self.lift_off[leg] = est.feet_w[leg];
                     f_sum += f;
                     stance_torques(est, leg, &f)
@@ -377,7 +364,7 @@ impl Locomotion {
                     },
                     None,
                 ) => {
-                    let planned = planned_foothold.and_then(|f| f[leg]);
+                    let planned = plan.foothold.and_then(|f| f[leg]);
                     let (p, v) = self.swing_reference(
                         est,
                         leg,
@@ -403,11 +390,31 @@ impl Locomotion {
             stance,
             late: late.map(|l| l.is_some()),
             normal_force_n: f_sum.z,
-            plan_zmp_slack_m,
+            plan_zmp_slack_m: plan.zmp_slack_m,
             clipped_joints: clipped.iter().filter(|c| **c).count() as u8,
             swing_target: self.touch.swing_target,
         };
         (tau, diag)
+    }
+
+    /// What the installed plan (if not older than the horizon) says for time `t`.
+    fn plan_now(&self, t: f64) -> PlanNow {
+        let dt = self.settings.mpc.dt_s;
+        let horizon_s = self.settings.mpc.horizon as f64 * dt;
+        let plan = self.plan.as_ref().filter(|(tp, _)| t - tp < horizon_s);
+        PlanNow {
+            force: std::array::from_fn(|leg| {
+                plan.and_then(|(tp, p)| planned_force(p, p.stage_at(*tp, t, dt), leg))
+            }),
+            foothold: plan.map(|(_, p)| p.footholds),
+            zmp_slack_m: plan
+                .filter(|_| self.settings.mpc.zmp_enabled)
+                .and_then(|(tp, p)| {
+                    let j = p.stage_at(*tp, t, dt);
+                    let constrained = p.contacts.get(j)?.iter().filter(|c| **c).count() >= 3;
+                    p.zmp_slack.get(j).copied().filter(|_| constrained)
+                }),
+        }
     }
 
     /// The foot reference of `leg` in swing (`progress`, `remaining_s` to its touch-down): the
@@ -450,6 +457,17 @@ impl Locomotion {
             est.feet_w[leg],
         )
     }
+}
+
+/// What the installed plan says for this tick.
+struct PlanNow {
+    /// Per leg: its planned force (the current stage's, else the next one's if it is in
+    /// contact there).
+    force: [Option<Vector3<f64>>; 4],
+    /// The planned footholds.
+    foothold: Option<[Option<Vector3<f64>>; 4]>,
+    /// The ZMP slack of the current stage, if it constrains the ZMP.
+    zmp_slack_m: Option<f64>,
 }
 
 /// The planned force of `leg`: from the plan's stage `j` or the next, the first where the
