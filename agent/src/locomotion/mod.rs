@@ -190,13 +190,13 @@ impl Locomotion {
         }
     }
 
-    /// The ground under the robot (foot-sole level): the plane estimated from the feet with
-    /// terrain following, else flat at the stance feet's mean height.
+    /// The ground under the robot (foot-sole level): the plane estimated from the feet when
+    /// following it, else flat at the stance feet's mean height.
     fn ground(&self, est: &Estimate, stance: &[bool; 4]) -> GroundPlane {
         match self
             .terrain
             .plane()
-            .filter(|_| self.settings.terrain_following)
+            .filter(|_| self.settings.ground.follows_plane())
         {
             Some(mut p) => {
                 p.centre.z -= self.model.foot_radius_m;
@@ -206,12 +206,12 @@ impl Locomotion {
         }
     }
 
-    /// Eq. (3)'s V_z for the command at heading `yaw` (zero without terrain following).
+    /// Eq. (3)'s V_z for the command at heading `yaw` (zero on flat ground).
     fn vertical_velocity(&self, est: &Estimate, cmd: [f64; 3]) -> f64 {
         match self
             .terrain
             .plane()
-            .filter(|_| self.settings.terrain_following)
+            .filter(|_| self.settings.ground.follows_plane())
         {
             Some(p) => {
                 p.vertical_velocity((rot_z(est.rpy.z) * Vector3::new(cmd[0], cmd[1], 0.0)).xy())

@@ -9,6 +9,7 @@ use crate::gait::LegPhase;
 use crate::geometry::rot_z;
 use crate::mpc::{BaseState, MpcInput};
 use nalgebra::Vector3;
+use pacc_protocol::controller::GroundModel;
 
 impl Locomotion {
     /// The MPC problem for the state `est` at time `t` tracking `cmd` (vx, vy, ψ̇).
@@ -34,12 +35,12 @@ impl Locomotion {
         let plane = self.ground(est, &stance_now);
         let ground = plane.height_at(est.com.xy());
         let dpa = self.delta_pa(est, arm, ground);
-        let (roll_ref, pitch_ref) = if self.settings.terrain_following {
-            let g = self.settings.terrain_attitude_gain;
-            let (r, p) = plane.trunk_roll_pitch(yaw0);
-            (g * r, g * p)
-        } else {
-            (0.0, 0.0)
+        let (roll_ref, pitch_ref) = match self.settings.ground {
+            GroundModel::FollowPlane { attitude_gain: g } => {
+                let (r, p) = plane.trunk_roll_pitch(yaw0);
+                (g * r, g * p)
+            }
+            GroundModel::Flat => (0.0, 0.0),
         };
         let vel_z = self.vertical_velocity(est, cmd);
         let com_z_ref = ground + self.settings.body_height_m + self.model.com_offset_b.z;

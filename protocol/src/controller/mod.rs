@@ -84,6 +84,37 @@ impl Touchdown {
     }
 }
 
+/// The ground the walking controller assumes under the robot.
+///
+/// TOML: `ground = "flat"` or `ground = { follow_plane = { attitude_gain = 0.5 } }`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum GroundModel {
+    /// Flat, at the stance feet's mean height: no trunk roll or pitch, eq. (3)'s V_z zero.
+    Flat,
+    /// The plane estimated from the feet: trunk height above the plane, trunk roll and pitch
+    /// following it, and eq. (3)'s V_z along its inclination.
+    FollowPlane {
+        /// The fraction of the plane's roll and pitch the trunk follows (1: parallel to it;
+        /// 0.5 climbs and descends the pallet stairs without a fall, 1.0 pitches the nose so
+        /// far down a step that the robot tumbles).
+        attitude_gain: f64,
+    },
+}
+
+impl Default for GroundModel {
+    fn default() -> Self {
+        GroundModel::FollowPlane { attitude_gain: 0.5 }
+    }
+}
+
+impl GroundModel {
+    /// Whether the controller follows the plane estimated from the feet.
+    pub fn follows_plane(&self) -> bool {
+        matches!(self, GroundModel::FollowPlane { .. })
+    }
+}
+
 /// Which controller the agents run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -180,6 +180,20 @@ fn a_touchdown_search_reads_as_a_depth() {
     assert_eq!(s.controller.walk.touchdown.depth_m(), 0.0);
 }
 
+#[test]
+fn the_ground_is_flat_or_the_followed_plane() {
+    let s = parse("[controller.walk]\nground = \"flat\"\n").unwrap();
+    assert_eq!(s.controller.walk.ground, GroundModel::Flat);
+    assert!(!s.controller.walk.ground.follows_plane());
+    let s =
+        parse("[controller.walk]\nground = { follow_plane = { attitude_gain = 1.0 } }\n").unwrap();
+    assert_eq!(
+        s.controller.walk.ground,
+        GroundModel::FollowPlane { attitude_gain: 1.0 }
+    );
+    assert!(parse("[controller.walk]\nground = { follow_plane = { gain = 1.0 } }\n").is_err());
+}
+
 /// The preset's settings come first, the file's own values on top, in nested tables too.
 #[test]
 fn a_preset_applies_under_the_files_values() {

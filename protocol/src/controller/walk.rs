@@ -1,6 +1,6 @@
 //! `[controller.walk]`: the walking controller's gait, swing, terrain and command settings.
 
-use super::{GaitKind, LowLevelGains, MpcSettings, SupportModel, Touchdown};
+use super::{GaitKind, GroundModel, LowLevelGains, MpcSettings, SupportModel, Touchdown};
 use crate::scenario::{invalid, non_negative, positive, ScenarioError};
 use serde::{Deserialize, Serialize};
 
@@ -19,13 +19,8 @@ pub struct WalkSettings {
     pub swing_xy_delay: f64,
     /// Where a swing foot lands: at the predicted foothold, or searching below it.
     pub touchdown: Touchdown,
-    /// Follow the ground plane estimated from the feet: trunk height above the plane, trunk
-    /// roll/pitch parallel to it, and eq. (3)'s V_z along its inclination (false: flat ground).
-    pub terrain_following: bool,
-    /// With terrain following, the fraction of the plane's roll and pitch the trunk follows
-    /// (1: parallel to the plane; 0.5 climbs and descends the pallet stairs without a fall, 1.0
-    /// pitches the nose so far down a step that the robot tumbles).
-    pub terrain_attitude_gain: f64,
+    /// Flat ground, or the plane estimated from the feet (terrain following).
+    pub ground: GroundModel,
     /// Trunk height above the ground to hold.
     pub body_height_m: f64,
     /// Eq. (1)'s home footholds p_c moved outwards (away from the trunk's centreline) by this
@@ -59,8 +54,7 @@ impl Default for WalkSettings {
             swing_height_m: 0.07,
             swing_xy_delay: 0.0,
             touchdown: Touchdown::AtFoothold,
-            terrain_following: true,
-            terrain_attitude_gain: 0.5,
+            ground: GroundModel::default(),
             body_height_m: 0.33,
             stance_widening_m: 0.0,
             gait_start_s: 0.5,
@@ -99,12 +93,13 @@ impl WalkSettings {
                 ));
             }
         }
-        let g = self.terrain_attitude_gain;
-        if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
-            return Err(invalid(
-                format!("{P}.terrain_attitude_gain"),
-                format!("{g} (a fraction, 0..=1)"),
-            ));
+        if let GroundModel::FollowPlane { attitude_gain: g } = self.ground {
+            if !(g.is_finite() && (0.0..=1.0).contains(&g)) {
+                return Err(invalid(
+                    format!("{P}.ground.follow_plane.attitude_gain"),
+                    format!("{g} (a fraction, 0..=1)"),
+                ));
+            }
         }
         positive(&format!("{P}.body_height_m"), self.body_height_m)?;
         let w = self.stance_widening_m;

@@ -107,9 +107,9 @@ fn bad_values_name_their_field() {
     }
     assert_eq!(
         field_of(&format!(
-            "{BASE}[controller.walk]\nterrain_attitude_gain = 1.5\n"
+            "{BASE}[controller.walk]\nground = {{ follow_plane = {{ attitude_gain = 1.5 }} }}\n"
         )),
-        "controller.walk.terrain_attitude_gain"
+        "controller.walk.ground.follow_plane.attitude_gain"
     );
 }
 
