@@ -39,7 +39,11 @@ impl Outputs<'_> {
         );
         metrics.add_force_analysis(&recorder.force_series, scenario.leader.start_delay_s + 2.0);
         // The pendulum check over the same window as the force analysis.
-        metrics.add_pendulum_check(scenario, &recorder.rows, scenario.leader.start_delay_s + 2.0);
+        metrics.add_pendulum_check(
+            scenario,
+            &recorder.rows,
+            scenario.leader.start_delay_s + 2.0,
+        );
         if recorder
             .rows
             .values()
