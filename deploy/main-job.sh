@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # The main job: the paper's robot-robot carrying of a 7 kg rigid bar (Sec. IV-A) in simulation,
-# results written to disk. It runs the flat-ground version (rr-rigid-flat, about 30 s): the
-# two-stage circuit (deploy/scenarios/rr-rigid.toml, 170 s simulated) goes round at its shipped
-# start with no fall, but the bar grazes the top pallet, see README "Status".
+# results written to disk. It runs the flat-ground version (rr-rigid-flat, 30 s simulated); the
+# same pair on the paper's two-stage circuit is deploy/scenarios/rr-rigid.toml (170 s simulated).
 #   deploy/main-job.sh [OUT_DIR]        (default: out/main)
 set -euo pipefail
 cd "$(dirname "$0")/.."

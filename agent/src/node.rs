@@ -348,7 +348,6 @@ impl Agent {
                 stance: walk_diag.as_ref().map_or([true; 4], |d| d.stance),
                 foot_contact: est.contact,
                 late_feet: walk_diag.as_ref().map_or([false; 4], |d| d.late),
-                gait_held: false,
                 normal_force_n: walk_diag.as_ref().map(|d| d.normal_force_n),
                 mpc_zmp_slack_m: walk_diag.as_ref().and_then(|d| d.plan_zmp_slack_m),
                 clipped_joints: walk_diag.as_ref().map_or(0, |d| d.clipped_joints),

@@ -160,7 +160,6 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         stance: [true; 4],
         foot_contact: [true; 4],
         late_feet: [false; 4],
-        gait_held: false,
         normal_force_n: None,
         mpc_zmp_slack_m: None,
         clipped_joints: 0,

@@ -210,7 +210,6 @@ fn telemetry(tick: u64, x: f64, y: f64, yaw: f64) -> Telemetry {
         stance: [true; 4],
         foot_contact: [true; 4],
         late_feet: [false; 4],
-        gait_held: false,
         normal_force_n: None,
         mpc_zmp_slack_m: None,
         clipped_joints: 0,

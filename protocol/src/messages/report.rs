@@ -44,9 +44,6 @@ pub struct Telemetry {
     /// Legs due down by the schedule whose foot is still searching for the ground after its
     /// scheduled touch-down (late touch-down; the MPC plans them as swing legs).
     pub late_feet: [bool; 4],
-    /// The gait clock is holding the next lift-off for a late foot
-    /// (`controller.walk.late_foot_holds_gait`).
-    pub gait_held: bool,
     /// Total normal force commanded to the stance feet (from the MPC plan, before the torque
     /// clip); None without the walking controller.
     pub normal_force_n: Option<f64>,
