@@ -17,14 +17,14 @@ fn normal_dependencies(package: &str) -> BTreeSet<String> {
         .collect()
 }
 
-/// `cargo tree --offline --locked -e normal <args>` in the workspace; panics with its stderr.
+/// `cargo tree --locked -e normal <args>` in the workspace; panics with its stderr.
 fn cargo_tree(args: &[&str]) -> String {
     let workspace = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .expect("the workspace root");
     let out = Command::new(env!("CARGO"))
         .current_dir(workspace)
-        .args(["tree", "--offline", "--locked", "-e", "normal"])
+        .args(["tree", "--locked", "-e", "normal"])
         .args(args)
         .output()
         .expect("running cargo tree");
