@@ -64,6 +64,8 @@ pub struct AgentStats {
     pub stand_fallback_ticks: u64,
     /// Joint-ticks with the commanded torque clipped at the limit (summed over the 12 joints).
     pub clipped_joint_ticks: u64,
+    /// Lockstep: wall time waited for each plan that had not arrived at its due tick.
+    pub plan_wait_ms: Vec<f64>,
 }
 
 impl AgentStats {
@@ -74,6 +76,7 @@ impl AgentStats {
         self.zmp_margins_m.extend_from_slice(&other.zmp_margins_m);
         self.stand_fallback_ticks += other.stand_fallback_ticks;
         self.clipped_joint_ticks += other.clipped_joint_ticks;
+        self.plan_wait_ms.extend_from_slice(&other.plan_wait_ms);
     }
 }
 

@@ -204,6 +204,9 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         zmp_margin_min_m: None,
         zmp_margin_p5_m: None,
         zmp_inside_fraction: None,
+        plan_wait_ticks: 0,
+        plan_wait_ms_total: 0.0,
+        plan_wait_ms_max: None,
     }));
     let sim_report = envelope_variants(&encode(&SimReport {
         scenario: "injected".into(),

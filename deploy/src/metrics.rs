@@ -73,6 +73,12 @@ pub struct RobotMetrics {
     pub fx_period_s: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
     pub zmp_inside_fraction: Option<f64>,
+    /// Lockstep: ticks at which the agent (and so the whole world) waited for a due MPC plan.
+    pub plan_wait_ticks: Option<u64>,
+    /// Wall time of those waits, summed (ms).
+    pub plan_wait_ms_total: Option<f64>,
+    /// The longest of those waits (ms).
+    pub plan_wait_ms_max: Option<f64>,
     /// Carrying a rigid bar: the pendulum check (predicted, paper's and measured periods, the
     /// gait's half cycle; [`crate::pendulum`]).
     pub pendulum: Option<PendulumCheck>,
@@ -172,6 +178,9 @@ impl Metrics {
                     fx_mean_n: None,
                     fx_period_s: None,
                     zmp_inside_fraction: a.and_then(|a| a.zmp_inside_fraction),
+                    plan_wait_ticks: a.map(|a| a.plan_wait_ticks),
+                    plan_wait_ms_total: a.map(|a| a.plan_wait_ms_total),
+                    plan_wait_ms_max: a.and_then(|a| a.plan_wait_ms_max),
                     pendulum: None,
                     final_qpos: r.final_qpos.clone(),
                 }

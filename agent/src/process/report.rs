@@ -46,6 +46,9 @@ pub fn build(id: RobotId, n: &Counters, st: &AgentStats) -> AgentReport {
             .then(|| margins[((margins.len() - 1) as f64 * 0.05).round() as usize]),
         zmp_inside_fraction: (!margins.is_empty())
             .then(|| margins.iter().filter(|m| **m >= 0.0).count() as f64 / margins.len() as f64),
+        plan_wait_ticks: st.plan_wait_ms.len() as u64,
+        plan_wait_ms_total: st.plan_wait_ms.iter().sum(),
+        plan_wait_ms_max: st.plan_wait_ms.iter().copied().reduce(f64::max),
     }
 }
 
@@ -76,5 +79,18 @@ mod tests {
             (empty.mpc_solve_ms_median, empty.zmp_margin_p5_m),
             (None, None)
         );
+        assert_eq!((empty.plan_wait_ticks, empty.plan_wait_ms_max), (0, None));
+    }
+
+    #[test]
+    fn the_waits_for_plans_are_counted_summed_and_their_longest_kept() {
+        let st = AgentStats {
+            plan_wait_ms: vec![0.5, 2.0, 1.0],
+            ..AgentStats::default()
+        };
+        let r = build(RobotId(0), &Counters::default(), &st);
+        assert_eq!(r.plan_wait_ticks, 3);
+        assert_eq!(r.plan_wait_ms_total, 3.5);
+        assert_eq!(r.plan_wait_ms_max, Some(2.0));
     }
 }

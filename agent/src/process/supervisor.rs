@@ -70,7 +70,7 @@ pub struct Supervisor {
     agent: Agent,
     worker: Option<MpcWorker>,
     state: State,
-    /// Statistics of the controllers retired so far.
+    /// Statistics of the controllers retired so far, and the waits for plans.
     retired: AgentStats,
 }
 
@@ -257,7 +257,10 @@ impl Supervisor {
         if self.lockstep() {
             if self.agent.plan_due(frame.tick).is_some() {
                 let worker = self.worker.as_ref().ok_or(RunError::MpcTimeout)?;
-                let (t, plan) = worker.wait()?;
+                let ((t, plan), waited) = worker.wait()?;
+                if let Some(d) = waited {
+                    self.retired.plan_wait_ms.push(d.as_secs_f64() * 1e3);
+                }
                 self.agent.install_plan(t, plan);
             }
         } else if let Some(worker) = &self.worker {

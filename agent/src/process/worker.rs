@@ -6,7 +6,7 @@ use crate::mpc::solver::Mpc;
 use crate::mpc::{MpcModel, MpcPlan, MpcSettings};
 use crate::node::MpcRequest;
 use std::sync::mpsc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// How long lockstep waits for a plan due at a tick before giving up.
 pub const PLAN_WAIT: Duration = Duration::from_secs(10);
@@ -42,11 +42,18 @@ impl MpcWorker {
         self.req_tx.send(req).map_err(|_| RunError::MpcStopped)
     }
 
-    /// The next plan (and the sim time it was solved from), waiting up to [`PLAN_WAIT`].
-    pub fn wait(&self) -> Result<(f64, MpcPlan), RunError> {
-        self.plan_rx
+    /// The next plan (and the sim time it was solved from), waiting up to [`PLAN_WAIT`], and
+    /// how long it was waited for (None: it had already arrived).
+    pub fn wait(&self) -> Result<((f64, MpcPlan), Option<Duration>), RunError> {
+        if let Ok(plan) = self.plan_rx.try_recv() {
+            return Ok((plan, None));
+        }
+        let start = Instant::now();
+        let plan = self
+            .plan_rx
             .recv_timeout(PLAN_WAIT)
-            .map_err(|_| RunError::MpcTimeout)
+            .map_err(|_| RunError::MpcTimeout)?;
+        Ok((plan, Some(start.elapsed())))
     }
 
     /// A plan that has arrived, if any.

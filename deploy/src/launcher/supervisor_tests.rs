@@ -174,6 +174,9 @@ fn agent_report(id: u16) -> AgentReport {
         zmp_margin_min_m: None,
         zmp_margin_p5_m: None,
         zmp_inside_fraction: None,
+        plan_wait_ticks: 0,
+        plan_wait_ms_total: 0.0,
+        plan_wait_ms_max: None,
     }
 }
 

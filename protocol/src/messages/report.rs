@@ -103,6 +103,13 @@ pub struct AgentReport {
     pub zmp_margin_p5_m: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
     pub zmp_inside_fraction: Option<f64>,
+    /// Lockstep: ticks whose due MPC plan had not arrived when the tick came, so the agent (and
+    /// with it the whole lockstep world) waited for the solver.
+    pub plan_wait_ticks: u64,
+    /// Wall time of those waits, summed.
+    pub plan_wait_ms_total: f64,
+    /// The longest of those waits (None: none).
+    pub plan_wait_ms_max: Option<f64>,
 }
 
 /// Simulator ground truth of one robot (published every few ticks, for recording).
