@@ -20,6 +20,7 @@ use pacc_protocol::messages::report::{
 use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::StepMode;
 use pacc_protocol::{encode, RobotId, WorldName, MAX_MESSAGE_BYTES};
+use pacc_runtime::net::zenoh_error;
 use pacc_runtime::net::ZenohArgs;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -241,7 +242,6 @@ pub fn run(args: &InjectArgs) -> Result<BTreeMap<String, u64>> {
     let keys = Keys::new(WorldName::new(args.world.clone())?);
     let robot = RobotId(args.robot);
     let session = args.zenoh.open()?;
-    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     // Seeing the tokens means the direct peer links to the sim-server and the agent are up.
     let deadline = Instant::now() + Duration::from_secs_f64(args.wait_s);
     for key in [
@@ -250,7 +250,7 @@ pub fn run(args: &InjectArgs) -> Result<BTreeMap<String, u64>> {
         keys.alive_leader(),
     ] {
         loop {
-            let replies = session.liveliness().get(&key).wait().map_err(z)?;
+            let replies = session.liveliness().get(&key).wait().map_err(zenoh_error)?;
             if replies.recv().is_ok() {
                 break;
             }
@@ -268,7 +268,7 @@ pub fn run(args: &InjectArgs) -> Result<BTreeMap<String, u64>> {
                     .put(&key, p)
                     .congestion_control(CongestionControl::Block)
                     .wait()
-                    .map_err(z)?;
+                    .map_err(zenoh_error)?;
                 *sent.entry(key.clone()).or_insert(0) += 1;
             }
         }

@@ -7,14 +7,11 @@ use anyhow::Result;
 use pacc_protocol::encode;
 use pacc_protocol::keys::Keys;
 use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_runtime::net::zenoh_error;
 use std::sync::mpsc;
 use std::time::Duration;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
-
-fn z(e: zenoh::Error) -> anyhow::Error {
-    anyhow::anyhow!("{e}")
-}
 
 /// The leader's subscriptions, publishers and liveliness token on one session.
 pub struct ZenohBus {
@@ -43,7 +40,7 @@ impl ZenohBus {
                     let _ = txc.send(clock_event(&key, &sample.payload().to_bytes()));
                 })
                 .wait()
-                .map_err(z)?,
+                .map_err(zenoh_error)?,
         );
         // The operator watches the leader robot: its agent's reported pose closes the waypoint loop.
         if let Some(key) = &route.pose_key {
@@ -56,7 +53,7 @@ impl ZenohBus {
                         let _ = txp.send(pose_event(&key, &sample.payload().to_bytes()));
                     })
                     .wait()
-                    .map_err(z)?,
+                    .map_err(zenoh_error)?,
             );
         }
         if teleop {
@@ -84,14 +81,14 @@ impl ZenohBus {
                     .declare_publisher(target.clone())
                     .congestion_control(CongestionControl::Block)
                     .wait()
-                    .map_err(z)?,
+                    .map_err(zenoh_error)?,
             );
         }
         let token = session
             .liveliness()
             .declare_token(keys.alive_leader())
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         Ok(Self {
             rx,
             publishers,
@@ -117,7 +114,7 @@ impl Bus for ZenohBus {
     fn publish(&mut self, w: &VelocityWindow) -> Result<u64> {
         let bytes = encode(w);
         for p in &self.publishers {
-            p.put(bytes.clone()).wait().map_err(z)?;
+            p.put(bytes.clone()).wait().map_err(zenoh_error)?;
         }
         Ok(self.publishers.len() as u64)
     }

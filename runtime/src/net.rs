@@ -4,6 +4,12 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 use zenoh::Wait;
 
+/// A Zenoh error as an `anyhow` error (Zenoh's error type is a boxed trait object that `?`
+/// cannot convert).
+pub fn zenoh_error(e: zenoh::Error) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
 /// How a process joins the Zenoh network. Without any flag: a peer with Zenoh's defaults.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ZenohArgs {
@@ -50,7 +56,7 @@ impl ZenohArgs {
     pub fn config(&self) -> Result<zenoh::Config> {
         let mut config = match &self.zenoh_config {
             Some(path) => zenoh::Config::from_file(path)
-                .map_err(|e| anyhow::anyhow!("{e}"))
+                .map_err(zenoh_error)
                 .with_context(|| format!("reading Zenoh config {}", path.display()))?,
             None => zenoh::Config::default(),
         };

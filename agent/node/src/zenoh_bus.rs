@@ -10,6 +10,7 @@ use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{AgentReport, Telemetry};
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::{decode, encode, RobotId};
+use pacc_runtime::net::zenoh_error;
 use pacc_runtime::process::BadMessages;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -33,10 +34,6 @@ pub struct ZenohBus {
     bad: BadMessages,
     _subscribers: [Subscriber<()>; 3],
     _token: LivelinessToken,
-}
-
-fn zenoh_error(e: zenoh::Error) -> anyhow::Error {
-    anyhow::anyhow!("{e}")
 }
 
 /// Subscribes to `key`, sending what `read` makes of each message (or why it refused it).

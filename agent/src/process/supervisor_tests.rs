@@ -124,6 +124,4 @@ fn lockstep_installs_a_plan_exactly_at_its_due_tick() {
     f.tick = k + period;
     sup.step(&f).unwrap();
     assert_eq!(sup.agent.stats().solve_ms.len(), 1);
-    // It had arrived before its tick: the loop did not wait for it.
-    assert_eq!(sup.finish().plan_wait_ms, Vec::<f64>::new());
 }

@@ -8,6 +8,7 @@ use pacc_protocol::messages::clock::Clock;
 use pacc_protocol::messages::report::{
     AgentReport, GroundTruth, PayloadTruth, SimReport, Telemetry,
 };
+use pacc_runtime::net::zenoh_error;
 use std::sync::mpsc;
 use zenoh::Wait;
 
@@ -40,7 +41,6 @@ pub fn subscribe(
     session: &zenoh::Session,
     keys: &Keys,
 ) -> Result<(Subscriptions, mpsc::Receiver<Record>)> {
-    let z = |e: zenoh::Error| anyhow::anyhow!("{e}");
     let (tx, rx) = mpsc::channel::<Record>();
     let mut subs = Vec::new();
     let t1 = tx.clone();
@@ -56,7 +56,7 @@ pub fn subscribe(
                 },
             )
             .wait()
-            .map_err(z)?,
+            .map_err(zenoh_error)?,
     );
     let t2 = tx.clone();
     subs.push(
@@ -71,7 +71,7 @@ pub fn subscribe(
                 },
             )
             .wait()
-            .map_err(z)?,
+            .map_err(zenoh_error)?,
     );
     let streams: [(String, Forward); 4] = [
         (keys.clock(), forward::<Clock>(tx.clone(), Record::Clock)),
@@ -94,7 +94,7 @@ pub fn subscribe(
                 .declare_subscriber(key)
                 .callback(callback)
                 .wait()
-                .map_err(z)?,
+                .map_err(zenoh_error)?,
         );
     }
     Ok((Subscriptions { _subscribers: subs }, rx))

@@ -11,6 +11,7 @@ use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, SimReport};
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::RobotId;
+use pacc_runtime::net::zenoh_error;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::liveliness::LivelinessToken;
@@ -18,10 +19,6 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
-
-fn z(e: zenoh::Error) -> anyhow::Error {
-    anyhow::anyhow!("{e}")
-}
 
 /// The sim-server's declarations on a session; dropping it undeclares them.
 pub struct ZenohBus<'s> {
@@ -58,7 +55,7 @@ impl<'s> ZenohBus<'s> {
                 let _ = txc.send(ev);
             })
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         let alive_keys = keys.clone();
         let txa = tx.clone();
         let agents = session
@@ -71,7 +68,7 @@ impl<'s> ZenohBus<'s> {
                 }
             })
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         let txl = tx.clone();
         let leader = session
             .liveliness()
@@ -81,7 +78,7 @@ impl<'s> ZenohBus<'s> {
                 let _ = txl.send(Event::LeaderAlive(sample.kind() == SampleKind::Put));
             })
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         let txh = tx.clone();
         let human = session
             .declare_subscriber(keys.human_cmd_vel())
@@ -90,7 +87,7 @@ impl<'s> ZenohBus<'s> {
                 let _ = txh.send(human_window_event(key, &sample.payload().to_bytes()));
             })
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         drop(tx);
 
         // Lockstep must not lose a frame; in real time a frame that cannot go out (a cut link)
@@ -107,29 +104,29 @@ impl<'s> ZenohBus<'s> {
                     .declare_publisher(keys.robot(id, RobotChannel::Sensors))
                     .congestion_control(per_tick)
                     .wait()
-                    .map_err(z)?,
+                    .map_err(zenoh_error)?,
             );
             truth_pubs.push(
                 session
                     .declare_publisher(keys.ground_truth(id))
                     .wait()
-                    .map_err(z)?,
+                    .map_err(zenoh_error)?,
             );
         }
         let clock_pub = session
             .declare_publisher(keys.clock())
             .congestion_control(per_tick)
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         let payload_pub = session
             .declare_publisher(keys.payload_truth())
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         let token = session
             .liveliness()
             .declare_token(keys.alive_sim())
             .wait()
-            .map_err(z)?;
+            .map_err(zenoh_error)?;
         Ok(Self {
             session,
             keys: keys.clone(),
@@ -158,19 +155,31 @@ impl Bus for ZenohBus<'_> {
     }
 
     fn publish_clock(&mut self, clock: &Clock) -> Result<()> {
-        self.clock_pub.put(encode(clock)).wait().map_err(z)
+        self.clock_pub
+            .put(encode(clock))
+            .wait()
+            .map_err(zenoh_error)
     }
 
     fn publish_sensors(&mut self, idx: usize, msg: &SimToAgent) -> Result<()> {
-        self.sensor_pubs[idx].put(encode(msg)).wait().map_err(z)
+        self.sensor_pubs[idx]
+            .put(encode(msg))
+            .wait()
+            .map_err(zenoh_error)
     }
 
     fn publish_ground_truth(&mut self, idx: usize, truth: &GroundTruth) -> Result<()> {
-        self.truth_pubs[idx].put(encode(truth)).wait().map_err(z)
+        self.truth_pubs[idx]
+            .put(encode(truth))
+            .wait()
+            .map_err(zenoh_error)
     }
 
     fn publish_payload_truth(&mut self, truth: &PayloadTruth) -> Result<()> {
-        self.payload_pub.put(encode(truth)).wait().map_err(z)
+        self.payload_pub
+            .put(encode(truth))
+            .wait()
+            .map_err(zenoh_error)
     }
 
     fn publish_report(&mut self, report: &SimReport) -> Result<()> {
@@ -178,6 +187,6 @@ impl Bus for ZenohBus<'_> {
             .put(self.keys.sim_report(), encode(report))
             .congestion_control(CongestionControl::Block)
             .wait()
-            .map_err(z)
+            .map_err(zenoh_error)
     }
 }
