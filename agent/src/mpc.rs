@@ -13,13 +13,17 @@
 //! touch-down inside the horizon, its z fixed by eq. (3). x₀ is data, not a variable.
 //!
 //! - [`problem`]: the variable layout of one contact pattern and the assembly of P, q, A, b.
-//! - [`solver`]: one clarabel solver per contact pattern, refreshed with `update_*`.
+//! - [`solver`]: the solve: the structured interior point, or one clarabel solver per contact
+//!   pattern refreshed with `update_*` (the reference, and the fallback).
+//! - [`ipm`], [`riccati`]: the structured interior point and its stage-wise Newton solve.
 
+pub mod ipm;
 pub mod problem;
+pub mod riccati;
 pub mod solver;
 
 use nalgebra::{Matrix3, Vector3};
-pub use pacc_protocol::controller::MpcSettings;
+pub use pacc_protocol::controller::{MpcSettings, MpcSolver};
 use serde::{Deserialize, Serialize};
 
 /// Base state x = [Θ, r, ω^B, ṙ] of eq. (16), without the feet and the disturbance.
@@ -151,8 +155,10 @@ pub struct MpcPlan {
     pub states: Vec<BaseState>,
     /// ZMP slack of each stage (0 where not constrained).
     pub zmp_slack: Vec<f64>,
-    /// Solver iterations.
+    /// Solver iterations (of the solver that gave the plan).
     pub iterations: u32,
+    /// The structured solver did not converge and clarabel solved the problem.
+    pub fallback: bool,
     /// Wall time of the solve (setup/update + factor + iterate), for statistics only.
     pub solve_time_s: f64,
 }

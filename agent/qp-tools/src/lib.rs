@@ -30,6 +30,7 @@
 //!
 //! [`json`] writes one QP and its layouts as JSON, for the dump.
 
+pub mod instances;
 pub mod json;
 
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};

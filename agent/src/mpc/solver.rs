@@ -1,10 +1,13 @@
-//! One clarabel solver per contact pattern, kept and refreshed with `update_P/q/A/b` (clarabel
-//! has no warm start; rebuilding the KKT symbolic structure each tick is what this saves).
+//! The MPC's solve: the structured interior point of [`super::ipm`], or clarabel with one solver
+//! per contact pattern, kept and refreshed with `update_P/q/A/b` (clarabel has no warm start;
+//! rebuilding the KKT symbolic structure each tick is what this saves).
 //! Settings per facts.md: qdldl, one thread, iterative refinement off, presolve off (updates
 //! need the full structure), tolerances from [`MpcSettings`].
 
 use super::problem::{assemble, states, Layout, QpData};
-use super::{MpcInput, MpcModel, MpcPlan, MpcSettings, MpcStatus};
+use super::riccati::StageQp;
+use super::{ipm, MpcInput, MpcModel, MpcPlan, MpcSettings, MpcStatus};
+use pacc_protocol::controller::MpcSolver;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::Vector3;
@@ -28,9 +31,13 @@ pub struct Mpc {
     model: MpcModel,
     settings: MpcSettings,
     cache: HashMap<Vec<u8>, Cached>,
+    /// The structured solver's layouts per contact pattern.
+    layouts: HashMap<Vec<u8>, Layout>,
     data: QpData,
-    /// Solves that built a new solver (cache misses).
+    /// Solves that built a new clarabel solver (cache misses).
     pub builds: u64,
+    /// Structured solves that did not converge and went to clarabel.
+    pub fallbacks: u64,
 }
 
 /// Clarabel settings used for every pattern.
@@ -95,8 +102,10 @@ impl Mpc {
             model,
             settings,
             cache: HashMap::new(),
+            layouts: HashMap::new(),
             data: QpData::default(),
             builds: 0,
+            fallbacks: 0,
         }
     }
 
@@ -118,9 +127,51 @@ impl Mpc {
         (layout, data)
     }
 
-    /// Solves one MPC problem.
+    /// Solves one MPC problem with the configured solver (clarabel where the structured one
+    /// does not converge).
     pub fn solve(&mut self, input: &MpcInput) -> MpcPlan {
         let start = Instant::now();
+        if self.settings.solver == MpcSolver::Riccati {
+            if let Some(plan) = self.solve_structured(input, start) {
+                return plan;
+            }
+            self.fallbacks += 1;
+            let mut plan = self.solve_clarabel(input, start);
+            plan.fallback = true;
+            return plan;
+        }
+        self.solve_clarabel(input, start)
+    }
+
+    /// The structured interior point ([`ipm`]); None if it did not converge.
+    fn solve_structured(&mut self, input: &MpcInput, start: Instant) -> Option<MpcPlan> {
+        let key = Layout::key(&input.contacts, input.stance_now);
+        if !self.layouts.contains_key(&key) {
+            if self.layouts.len() >= MAX_CACHED_PATTERNS {
+                self.layouts.clear();
+            }
+            let layout = Layout::new(&input.contacts, input.stance_now, &self.settings);
+            self.layouts.insert(key.clone(), layout);
+        }
+        let layout = &self.layouts[&key];
+        assemble(layout, input, &self.model, &self.settings, &mut self.data);
+        let qp = StageQp::new(layout, &self.data).ok()?;
+        let s = &self.settings;
+        let r = ipm::solve(layout, &self.data, &qp, s.tolerance, s.max_iterations)?;
+        r.converged.then(|| {
+            plan_from(
+                layout,
+                input,
+                &r.z,
+                MpcStatus::Solved,
+                r.iterations,
+                start,
+            )
+        })
+    }
+
+    /// Clarabel, one cached solver per contact pattern.
+    pub fn solve_clarabel(&mut self, input: &MpcInput, start: Instant) -> MpcPlan {
         let key = Layout::key(&input.contacts, input.stance_now);
         if !self.cache.contains_key(&key) {
             if self.cache.len() >= MAX_CACHED_PATTERNS {
@@ -189,39 +240,50 @@ impl Mpc {
             SolverStatus::AlmostSolved => MpcStatus::AlmostSolved,
             _ => MpcStatus::Failed,
         };
-        let z = &sol.x;
-        let layout = &c.layout;
-        let forces = layout
-            .force_var
-            .iter()
-            .map(|fv| {
-                std::array::from_fn(|leg| match fv[leg] {
-                    Some(v) => Vector3::new(z[v], z[v + 1], z[v + 2]),
-                    None => Vector3::zeros(),
-                })
+        plan_from(&c.layout, input, &sol.x, status, sol.iterations, start)
+    }
+}
+
+/// The plan of solution `z` of `layout`'s QP.
+fn plan_from(
+    layout: &Layout,
+    input: &MpcInput,
+    z: &[f64],
+    status: MpcStatus,
+    iterations: u32,
+    start: Instant,
+) -> MpcPlan {
+    let forces = layout
+        .force_var
+        .iter()
+        .map(|fv| {
+            std::array::from_fn(|leg| match fv[leg] {
+                Some(v) => Vector3::new(z[v], z[v + 1], z[v + 2]),
+                None => Vector3::zeros(),
             })
-            .collect();
-        let mut footholds = [None; 4];
-        for l in &layout.landings {
-            if footholds[l.leg].is_none() {
-                let r = input.foot_ref[l.stage][l.leg];
-                footholds[l.leg] = Some(Vector3::new(z[l.var], z[l.var + 1], r.z));
-            }
+        })
+        .collect();
+    let mut footholds = [None; 4];
+    for l in &layout.landings {
+        if footholds[l.leg].is_none() {
+            let r = input.foot_ref[l.stage][l.leg];
+            footholds[l.leg] = Some(Vector3::new(z[l.var], z[l.var + 1], r.z));
         }
-        MpcPlan {
-            status,
-            forces,
-            contacts: input.contacts.clone(),
-            footholds,
-            states: states(layout, z),
-            zmp_slack: layout
-                .slack_var
-                .iter()
-                .map(|s| s.map_or(0.0, |v| z[v]))
-                .collect(),
-            iterations: sol.iterations,
-            solve_time_s: start.elapsed().as_secs_f64(),
-        }
+    }
+    MpcPlan {
+        status,
+        forces,
+        contacts: input.contacts.clone(),
+        footholds,
+        states: states(layout, z),
+        zmp_slack: layout
+            .slack_var
+            .iter()
+            .map(|s| s.map_or(0.0, |v| z[v]))
+            .collect(),
+        iterations,
+        fallback: false,
+        solve_time_s: start.elapsed().as_secs_f64(),
     }
 }
 
@@ -235,6 +297,7 @@ fn failed_plan(input: &MpcInput, start: Instant) -> MpcPlan {
         states: Vec::new(),
         zmp_slack: vec![0.0; n],
         iterations: 0,
+        fallback: false,
         solve_time_s: start.elapsed().as_secs_f64(),
     }
 }
@@ -246,7 +309,7 @@ mod tests {
     use crate::locomotion::{Locomotion, WalkSettings};
     use crate::model::BodyModel;
     use crate::mpc::problem::torque_limited_stages;
-    use pacc_protocol::controller::MpcKind;
+    use pacc_protocol::controller::{MpcKind, MpcSolver};
     use pacc_protocol::robot::{leg_sign_y, ArmDescription, RobotDescription};
     use pacc_protocol::scenario::ArmMount;
 
@@ -412,6 +475,42 @@ mod tests {
             bounded.iter().all(|m| *m <= 1e-6),
             "inward moves with the bound at 0: {bounded:?}"
         );
+    }
+
+    /// Solved tight, the structured interior point gives clarabel's solution (within 0.01 N on
+    /// every force of every stage) on the crawl's problems over two gait cycles, without a
+    /// fallback: its Newton systems are the QP's, exactly.
+    #[test]
+    fn the_structured_solver_agrees_with_clarabel() {
+        let mut w = Walking::new();
+        let settings = w.settings.mpc.clone();
+        let exact = MpcSettings {
+            tolerance: 1e-9,
+            ..settings.clone()
+        };
+        let mut structured = Mpc::new(w.loco.mpc_model(), exact);
+        let tight = MpcSettings {
+            solver: MpcSolver::Clarabel,
+            tolerance: 1e-9,
+            max_iterations: 200,
+            ..settings
+        };
+        let mut reference = Mpc::new(w.loco.mpc_model(), tight);
+        let mut worst = 0.0f64;
+        for i in 0..120 {
+            let input = w.input_at(0.5 + 0.02 * i as f64);
+            let a = structured.solve(&input);
+            let b = reference.solve(&input);
+            assert_eq!((a.status, b.status), (MpcStatus::Solved, MpcStatus::Solved));
+            assert!(!a.fallback);
+            for (fa, fb) in a.forces.iter().zip(&b.forces) {
+                for leg in 0..4 {
+                    worst = worst.max((fa[leg] - fb[leg]).amax());
+                }
+            }
+        }
+        assert_eq!(structured.fallbacks, 0);
+        assert!(worst < 0.01, "{worst} N");
     }
 
     #[test]

@@ -15,7 +15,7 @@ mod walk;
 
 pub use guidance::GuidanceSpec;
 pub use low_level::LowLevelGains;
-pub use mpc::MpcSettings;
+pub use mpc::{MpcSettings, MpcSolver};
 pub(crate) use preset::apply_walk_preset;
 pub use preset::WalkPreset;
 pub use walk::WalkSettings;

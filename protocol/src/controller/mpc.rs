@@ -3,6 +3,18 @@
 use crate::scenario::{invalid, non_negative, positive, ScenarioError};
 use serde::{Deserialize, Serialize};
 
+/// The QP solver of the MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MpcSolver {
+    /// Clarabel's sparse interior point, one cached solver per contact pattern.
+    Clarabel,
+    /// The stage-structured interior point (a Riccati recursion over the horizon); a solve
+    /// that does not converge is solved again with clarabel.
+    #[default]
+    Riccati,
+}
+
 /// Weights and limits of the MPC (defaults from the lab's Quadruped-PyMPC collaborative variant).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -50,6 +62,8 @@ pub struct MpcSettings {
     /// Keep the forces of the feet on the ground now within the joint torque limits
     /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
     pub torque_limits: bool,
+    /// Which QP solver runs the MPC.
+    pub solver: MpcSolver,
     /// Solver tolerances (gap and feasibility).
     pub tolerance: f64,
     /// Solver iteration cap.
@@ -76,6 +90,7 @@ impl Default for MpcSettings {
             f_max_fraction_of_weight: 1.0,
             total_normal_force_min_fraction: None,
             torque_limits: false,
+            solver: MpcSolver::Riccati,
             tolerance: 1e-6,
             max_iterations: 60,
         }
