@@ -129,6 +129,34 @@ pub struct MpcInput {
     pub torque_map: [Option<Matrix3<f64>>; 4],
 }
 
+impl MpcInput {
+    /// The same problem moved by `d` in the world (every position in it; an exact translation).
+    pub fn translated(&self, d: Vector3<f64>) -> Self {
+        let mut i = self.clone();
+        i.x0.r += d;
+        i.feet_now.iter_mut().for_each(|p| *p += d);
+        for f in &mut i.foot_ref {
+            f.iter_mut().for_each(|p| *p += d);
+        }
+        i.x_ref.iter_mut().for_each(|x| x.r += d);
+        i.lin_r.iter_mut().for_each(|r| *r += d);
+        i.disturbance.r0 += d;
+        // p_ee is absolute in x, y and above the ground in z.
+        i.disturbance.p_ee.x += d.x;
+        i.disturbance.p_ee.y += d.y;
+        i
+    }
+}
+
+impl MpcPlan {
+    /// The plan moved by `d` (footholds and predicted states; forces do not move).
+    pub fn translated(mut self, d: Vector3<f64>) -> Self {
+        self.footholds.iter_mut().flatten().for_each(|p| *p += d);
+        self.states.iter_mut().for_each(|x| x.r += d);
+        self
+    }
+}
+
 /// Solver outcome (not an error: the agent chooses the fallback).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum MpcStatus {

@@ -58,6 +58,8 @@ pub struct AgentStats {
     pub solve_ms: Vec<f64>,
     /// MPC solves that failed (fallback used).
     pub mpc_failures: u64,
+    /// Structured MPC solves that did not converge and were solved by clarabel.
+    pub mpc_solver_fallbacks: u64,
     /// ZMP margins of the ticks with ≥ 3 stance feet.
     pub zmp_margins_m: Vec<f64>,
     /// Ticks spent in the stand fallback (no usable MPC plan).
@@ -73,6 +75,7 @@ impl AgentStats {
     pub fn absorb(&mut self, other: &AgentStats) {
         self.solve_ms.extend_from_slice(&other.solve_ms);
         self.mpc_failures += other.mpc_failures;
+        self.mpc_solver_fallbacks += other.mpc_solver_fallbacks;
         self.zmp_margins_m.extend_from_slice(&other.zmp_margins_m);
         self.stand_fallback_ticks += other.stand_fallback_ticks;
         self.clipped_joint_ticks += other.clipped_joint_ticks;
@@ -234,6 +237,7 @@ impl Agent {
         if plan.status == MpcStatus::Failed {
             self.stats.mpc_failures += 1;
         }
+        self.stats.mpc_solver_fallbacks += u64::from(plan.fallback);
         if let Controller::Walk(l, _) = &mut self.controller {
             l.set_plan(t_s, plan);
         }

@@ -199,6 +199,7 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         mpc_solve_ms_median: None,
         mpc_solve_ms_p99: None,
         mpc_failures: 0,
+        mpc_solver_fallbacks: 0,
         mpc_solves: 0,
         stand_fallback_ticks: 0,
         clipped_joint_ticks: 0,

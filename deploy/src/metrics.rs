@@ -73,6 +73,8 @@ pub struct RobotMetrics {
     pub fx_period_s: Option<f64>,
     /// Fraction of those ticks with the ZMP inside the support polygon.
     pub zmp_inside_fraction: Option<f64>,
+    /// Structured MPC solves that did not converge and were solved by clarabel.
+    pub mpc_solver_fallbacks: Option<u64>,
     /// Lockstep: ticks at which the agent (and so the whole world) waited for a due MPC plan.
     pub plan_wait_ticks: Option<u64>,
     /// Wall time of those waits, summed (ms).
@@ -178,6 +180,7 @@ impl Metrics {
                     fx_mean_n: None,
                     fx_period_s: None,
                     zmp_inside_fraction: a.and_then(|a| a.zmp_inside_fraction),
+                    mpc_solver_fallbacks: a.map(|a| a.mpc_solver_fallbacks),
                     plan_wait_ticks: a.map(|a| a.plan_wait_ticks),
                     plan_wait_ms_total: a.map(|a| a.plan_wait_ms_total),
                     plan_wait_ms_max: a.and_then(|a| a.plan_wait_ms_max),

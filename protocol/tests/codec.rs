@@ -191,6 +191,7 @@ fn agent_report() -> AgentReport {
         mpc_solve_ms_median: Some(2.5),
         mpc_solve_ms_p99: Some(4.25),
         mpc_failures: 0,
+        mpc_solver_fallbacks: 0,
         mpc_solves: 999,
         stand_fallback_ticks: 0,
         clipped_joint_ticks: 2346,
@@ -563,6 +564,7 @@ fn agent_report_round_trips() {
         mpc_solve_ms_median: None,
         mpc_solve_ms_p99: Some(f64::MAX),
         mpc_failures: u64::MAX,
+        mpc_solver_fallbacks: 0,
         mpc_solves: 0,
         stand_fallback_ticks: 1,
         clipped_joint_ticks: u64::MAX,
@@ -616,14 +618,14 @@ fn non_finite_values_survive_the_wire_bit_for_bit() {
 #[test]
 fn envelope_is_a_little_endian_u16_version() {
     assert_eq!(
-        PROTOCOL_VERSION, 9,
+        PROTOCOL_VERSION, 10,
         "a version bump must update protocol/README.md"
     );
     assert_eq!(
         MAX_MESSAGE_BYTES, 65536,
         "a new limit must update protocol/README.md"
     );
-    assert_eq!(&encode(&agent_report())[..2], &[0x09, 0x00]);
+    assert_eq!(&encode(&agent_report())[..2], &[0x0a, 0x00]);
 }
 
 #[test]
@@ -635,7 +637,7 @@ fn joint_command_layout() {
         tau_nm: vec![],
     };
     // version 9 = 09 00 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
-    assert_eq!(encode(&damp), [0x09, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
+    assert_eq!(encode(&damp), [0x0a, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
 
     let torque = JointCommand {
         robot: RobotId(200),
@@ -643,7 +645,7 @@ fn joint_command_layout() {
         mode: CommandMode::Torque,
         tau_nm: vec![1.0; 12],
     };
-    let mut expected = vec![0x09, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
+    let mut expected = vec![0x0a, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
     for _ in 0..12 {
         expected.extend_from_slice(&1.0f64.to_le_bytes()); // 00 00 00 00 00 00 f0 3f
     }
@@ -659,7 +661,7 @@ fn velocity_window_layout() {
         vy_m_s: -2.0,
         yaw_rate_rad_s: 0.0,
     };
-    let mut expected = vec![0x09, 0x00, 0x7f, 0x80, 0x01];
+    let mut expected = vec![0x0a, 0x00, 0x7f, 0x80, 0x01];
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xe0, 0x3f]);
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0x00, 0xc0]);
     expected.extend_from_slice(&[0; 8]);
@@ -672,13 +674,13 @@ fn sim_to_agent_layout() {
     let s = SimToAgent::Shutdown {
         reason: "ok".into(),
     };
-    assert_eq!(encode(&s), [0x09, 0x00, 0x01, 0x02, b'o', b'k']);
+    assert_eq!(encode(&s), [0x0a, 0x00, 0x01, 0x02, b'o', b'k']);
 
     // Sensors: variant 0, then the frame's fields in order; fixed-size arrays carry no length,
     // bools are one byte each.
     let f = full_frame();
     let bytes = encode(&SimToAgent::Sensors(f.clone()));
-    let mut expected = vec![0x09, 0x00, 0x00];
+    let mut expected = vec![0x0a, 0x00, 0x00];
     expected.extend_from_slice(&[0xac, 0x02]); // robot 300
     expected.extend_from_slice(&[0x87, 0xad, 0x4b]); // tick 1_234_567
     let mut push = |v: &[f64]| {
@@ -715,7 +717,7 @@ fn clock_and_report_layout() {
         state: RunState::Running,
         total_ticks: 2,
     };
-    let mut expected = vec![0x09, 0x00, 0x01];
+    let mut expected = vec![0x0a, 0x00, 0x01];
     expected.extend_from_slice(&[0; 16]);
     expected.extend_from_slice(&[0x01, 0x01, 0x02]);
     assert_eq!(encode(&c), expected);
@@ -735,7 +737,7 @@ fn clock_and_report_layout() {
         payload: None,
         circuit_completed: None,
     };
-    let mut expected = vec![0x09, 0x00, 0x01, b's', 0x01, 0x00];
+    let mut expected = vec![0x0a, 0x00, 0x01, b's', 0x01, 0x00];
     expected.extend_from_slice(&[0; 16]);
     // step mode, ticks, physics steps, unattributed, robots length, payload None, circuit None
     expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00]);
@@ -782,7 +784,7 @@ fn every_strict_prefix_is_refused() {
 
 #[test]
 fn wrong_version_is_refused() {
-    let wrong = [0u16, 1, 2, 3, 4, 5, 6, 8, 0x0900, 0xffff];
+    let wrong = [0u16, 1, 2, 3, 4, 5, 6, 8, 9, 0x0a00, 0xffff];
     for kind in kinds() {
         for valid in &kind.valid {
             for v in wrong {
@@ -962,11 +964,11 @@ fn a_message_decoded_as_another_type_is_refused() {
 #[test]
 fn huge_declared_lengths_do_not_allocate_or_panic() {
     // A Vec<f64> or String that claims u64::MAX / usize::MAX elements is refused quickly.
-    let mut cmd = vec![0x09, 0x00, 0x00, 0x00, 0x00];
+    let mut cmd = vec![0x0a, 0x00, 0x00, 0x00, 0x00];
     cmd.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01]);
     cmd.extend_from_slice(&[0; 16]);
     assert!(decode::<JointCommand>(&cmd).is_err());
-    let mut s = vec![0x09, 0x00, 0x01];
+    let mut s = vec![0x0a, 0x00, 0x01];
     s.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
     s.extend_from_slice(b"abc");
     assert_eq!(decode::<SimToAgent>(&s), Err(DecodeError::Truncated));

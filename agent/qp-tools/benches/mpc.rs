@@ -27,7 +27,7 @@ use pacc_agent::mpc::{MpcInput, MpcModel, MpcSettings, MpcSolver, MpcStatus};
 use pacc_protocol::controller::MpcKind;
 use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
-use pacc_qp_tools::instances::{landing_stage, record, translated, DURATION_S, VX_M_S};
+use pacc_qp_tools::instances::{landing_stage, record, DURATION_S, VX_M_S};
 use pacc_qp_tools::{solve_naive, NaiveLayout};
 use std::collections::HashSet;
 use std::time::Instant;
@@ -210,7 +210,7 @@ fn main() {
     let rec = record(&robot, &model, &settings);
     let inputs = &rec.inputs;
     let far_shift = Vector3::new(10.0, 10.0, 0.0);
-    let far: Vec<MpcInput> = inputs.iter().map(|i| translated(i, far_shift)).collect();
+    let far: Vec<MpcInput> = inputs.iter().map(|i| i.translated(far_shift)).collect();
     let patterns: HashSet<Vec<u8>> = inputs
         .iter()
         .map(|i| Layout::key(&i.contacts, i.stance_now))

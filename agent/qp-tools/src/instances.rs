@@ -235,19 +235,3 @@ pub fn record(robot: &RobotDescription, model: &BodyModel, settings: &WalkSettin
     rec
 }
 
-/// `input` moved by `d` in the world (an exact translation of every position in it).
-pub fn translated(input: &MpcInput, d: Vector3<f64>) -> MpcInput {
-    let mut i = input.clone();
-    i.x0.r += d;
-    i.feet_now.iter_mut().for_each(|p| *p += d);
-    for f in &mut i.foot_ref {
-        f.iter_mut().for_each(|p| *p += d);
-    }
-    i.x_ref.iter_mut().for_each(|x| x.r += d);
-    i.lin_r.iter_mut().for_each(|r| *r += d);
-    i.disturbance.r0 += d;
-    // p_ee is absolute in x, y and above the ground in z.
-    i.disturbance.p_ee.x += d.x;
-    i.disturbance.p_ee.y += d.y;
-    i
-}

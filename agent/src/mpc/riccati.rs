@@ -12,7 +12,9 @@
 //! n_ℓ × n_ℓ Cholesky solve the whole KKT system exactly.
 
 use super::problem::{Layout, QpData};
-use nalgebra::{Cholesky, DMatrix, DVector, SMatrix, SVector};
+use nalgebra::{
+    Cholesky, Const, DMatrix, DVector, Dim, Dyn, Matrix, OMatrix, SMatrix, SVector, StorageMut,
+};
 
 /// Base state size.
 pub const NX: usize = 12;
@@ -73,8 +75,8 @@ pub struct StageQp {
     a_nz: Vec<Vec<(usize, usize, f64)>>,
     /// The rows of B_k on (ω, ṙ): forces do not move Θ and r within one step (eq. 9).
     bt: Vec<Mb>,
-    /// E_k as n_ℓ columns.
-    e: Vec<Vec<V12>>,
+    /// E_k (12 × n_ℓ).
+    e: Vec<OMatrix<f64, Const<NX>, Dyn>>,
     rows: Vec<Row>,
     /// The diagonal of P per stage and on the footholds.
     p_stage: Vec<Vv>,
@@ -115,7 +117,7 @@ impl StageQp {
         }
         let mut a = vec![M12::zeros(); n_y];
         let mut b = vec![M12x13::zeros(); n_y];
-        let mut e = vec![vec![V12::zeros(); n_l]; n_y];
+        let mut e = vec![OMatrix::zeros_generic(Const::<NX>, Dyn(n_l)); n_y];
         let mut rows: Vec<Row> = (0..layout.n_ineq)
             .map(|_| Row {
                 stage: None,
@@ -132,7 +134,7 @@ impl StageQp {
                     Slot::Stage { k: s, i: j } if s == k + 1 && j < NX => next_coeff[k][(i, j)] += v,
                     Slot::Stage { k: s, i: j } if s == k && j < NX => a[k][(i, j)] -= v,
                     Slot::Stage { k: s, i: j } if s == k => b[k][(i, j - NX)] -= v,
-                    Slot::Foothold(j) => e[k][j][i] -= v,
+                    Slot::Foothold(j) => e[k][(i, j)] -= v,
                     _ => return Err(NotStaged(format!("dynamics row {r} spans stages"))),
                 }
             } else {
@@ -227,20 +229,24 @@ fn b_tr_times(bt: &Mb, t: &V12) -> V13 {
 }
 
 /// The factorization of one Newton system (fixed barrier weights W), its buffers reused from
-/// one interior-point iteration to the next.
+/// one interior-point iteration to the next. The footholds ℓ are carried through the
+/// recursion as parameters: the cost-to-go is ½xᵀP x + xᵀZ ℓ + ½ℓᵀΞ ℓ + linear terms.
 pub struct Factor {
     h: Vec<Mv>,
-    /// H between v_k and ℓ, as n_ℓ columns.
-    h_l: Vec<Vec<Vv>>,
+    /// H between v_k and ℓ (25 × n_ℓ).
+    h_l: Vec<OMatrix<f64, Const<NV>, Dyn>>,
     h_ll: DMatrix<f64>,
     /// Riccati P_{k+1} for k = 0..N−1 (P_N is Q_N).
     p: Vec<M12>,
     /// Cholesky factor L_k of the reduced input Hessian R̄_k = L Lᵀ.
     l: Vec<M13>,
     k_gain: Vec<M13x12>,
-    /// Sensitivity of (v, y) to each foothold coordinate, and the Schur complement's Cholesky.
-    sens: Vec<(Vec<Vv>, Vec<V12>)>,
-    schur: Option<Cholesky<f64, nalgebra::Dyn>>,
+    /// Z_{k+1}, Ḡ_k (the inputs' coupling to ℓ) and K^ℓ_k = −R̄⁻¹ Ḡ.
+    z_next: Vec<OMatrix<f64, Const<NX>, Dyn>>,
+    g_bar: Vec<OMatrix<f64, Const<NU>, Dyn>>,
+    k_l: Vec<OMatrix<f64, Const<NU>, Dyn>>,
+    /// Cholesky of Ξ_0 + H_ℓℓ, the footholds' reduced Hessian.
+    schur: Option<Cholesky<f64, Dyn>>,
 }
 
 /// Regularization added to each stage's reduced input Hessian (padding slots get 1).
@@ -256,28 +262,34 @@ pub struct Step {
     pub y: Vec<V12>,
 }
 
-/// L⁻¹ b for lower-triangular L (13 × 13), b with C columns.
-fn forward_sub<const C: usize>(l: &M13, b: &mut SMatrix<f64, NU, C>) {
-    for c in 0..C {
-        for i in 0..NU {
-            let mut v = b[(i, c)];
-            for j in 0..i {
-                v -= l[(i, j)] * b[(j, c)];
+/// L⁻¹ b for lower-triangular L (13 × 13), b with any number of columns.
+fn forward_sub<C: Dim, S: StorageMut<f64, Const<NU>, C>>(
+    l: &M13,
+    b: &mut Matrix<f64, Const<NU>, C, S>,
+) {
+    for mut col in b.column_iter_mut() {
+        for j in 0..NU {
+            let x = col[j] / l[(j, j)];
+            col[j] = x;
+            for i in j + 1..NU {
+                col[i] -= l[(i, j)] * x;
             }
-            b[(i, c)] = v / l[(i, i)];
         }
     }
 }
 
 /// L⁻ᵀ b.
-fn backward_sub<const C: usize>(l: &M13, b: &mut SMatrix<f64, NU, C>) {
-    for c in 0..C {
+fn backward_sub<C: Dim, S: StorageMut<f64, Const<NU>, C>>(
+    l: &M13,
+    b: &mut Matrix<f64, Const<NU>, C, S>,
+) {
+    for mut col in b.column_iter_mut() {
         for i in (0..NU).rev() {
-            let mut v = b[(i, c)];
+            let mut v = col[i];
             for j in i + 1..NU {
-                v -= l[(j, i)] * b[(j, c)];
+                v -= l[(j, i)] * col[j];
             }
-            b[(i, c)] = v / l[(i, i)];
+            col[i] = v / l[(i, i)];
         }
     }
 }
@@ -288,12 +300,14 @@ impl Factor {
         let (n, n_l) = (qp.n_y, qp.n_l);
         Self {
             h: vec![Mv::zeros(); n + 1],
-            h_l: vec![vec![Vv::zeros(); n_l]; n + 1],
+            h_l: vec![OMatrix::zeros_generic(Const::<NV>, Dyn(n_l)); n + 1],
             h_ll: DMatrix::zeros(n_l, n_l),
             p: vec![M12::zeros(); n],
             l: vec![M13::zeros(); n],
             k_gain: vec![M13x12::zeros(); n],
-            sens: Vec::with_capacity(n_l),
+            z_next: vec![OMatrix::zeros_generic(Const::<NX>, Dyn(n_l)); n],
+            g_bar: vec![OMatrix::zeros_generic(Const::<NU>, Dyn(n_l)); n],
+            k_l: vec![OMatrix::zeros_generic(Const::<NU>, Dyn(n_l)); n],
             schur: None,
         }
     }
@@ -306,7 +320,7 @@ impl Factor {
             h.set_diagonal(d);
         }
         for c in self.h_l.iter_mut() {
-            c.iter_mut().for_each(|v| v.fill(0.0));
+            c.fill(0.0);
         }
         self.h_ll.fill(0.0);
         self.h_ll.set_diagonal(&qp.p_foothold);
@@ -318,7 +332,7 @@ impl Factor {
                         hk[(i, j)] += wr * gi * gj;
                     }
                     for &(j, gj) in &row.foothold_entries {
-                        self.h_l[k][j][i] += wr * gi * gj;
+                        self.h_l[k][(i, j)] += wr * gi * gj;
                     }
                 }
             }
@@ -337,6 +351,8 @@ impl Factor {
             }
         }
         let mut p_next: M12 = self.h[n].fixed_view::<NX, NX>(0, 0).into();
+        let mut z: OMatrix<f64, Const<NX>, Dyn> = self.h_l[n].fixed_rows::<NX>(0).into_owned();
+        let mut xi = self.h_ll.clone();
         for k in (0..n).rev() {
             self.p[k] = p_next;
             let (nz, bt, hk) = (&qp.a_nz[k], &qp.bt[k], &self.h[k]);
@@ -357,14 +373,43 @@ impl Factor {
                 return false;
             };
             self.l[k] = c.unpack();
+            // Y = L⁻¹ S̄, K = −L⁻ᵀ Y, P_k = Q + Aᵀ P A − Yᵀ Y (x_0 = 0: not needed at k = 0).
+            let mut y: M13x12 =
+                hk.fixed_view::<NU, NX>(NX, 0) + bt.tr_mul(&pa.fixed_rows::<NB>(NX - NB));
             if k > 0 {
-                // Y = L⁻¹ S̄, K = −L⁻ᵀ Y, P_k = Q + Aᵀ P A − Yᵀ Y.
-                let mut y: M13x12 =
-                    hk.fixed_view::<NU, NX>(NX, 0) + bt.tr_mul(&pa.fixed_rows::<NB>(NX - NB));
                 forward_sub(&self.l[k], &mut y);
                 let mut kg = -y;
                 backward_sub(&self.l[k], &mut kg);
                 self.k_gain[k] = kg;
+            }
+            if n_l > 0 {
+                // T = P E + Z, Ḡ = H_uℓ + Bᵀ T, Yg = L⁻¹ Ḡ, K^ℓ = −L⁻ᵀ Yg,
+                // Ξ += Eᵀ T + Zᵀ E − Ygᵀ Yg, Z_k = H_xℓ + Aᵀ T − Yᵀ Yg.
+                let e = &qp.e[k];
+                let t = p_next * e + &z;
+                let g_bar = self.h_l[k].fixed_rows::<NU>(NX)
+                    + bt.tr_mul(&t.fixed_rows::<NB>(NX - NB));
+                let mut yg = g_bar.clone();
+                forward_sub(&self.l[k], &mut yg);
+                let mut kl = -&yg;
+                backward_sub(&self.l[k], &mut kl);
+                xi += e.tr_mul(&t) + z.tr_mul(e) - yg.tr_mul(&yg);
+                if k > 0 {
+                    let mut zk = self.h_l[k].fixed_rows::<NX>(0) + &t;
+                    for &(i, j, v) in nz {
+                        for c in 0..n_l {
+                            zk[(j, c)] += v * t[(i, c)];
+                        }
+                    }
+                    zk -= y.tr_mul(&yg);
+                    self.z_next[k] = std::mem::replace(&mut z, zk);
+                } else {
+                    self.z_next[k] = z.clone();
+                }
+                self.g_bar[k] = g_bar;
+                self.k_l[k] = kl;
+            }
+            if k > 0 {
                 let mut qb: M12 = hk.fixed_view::<NX, NX>(0, 0) + pa;
                 for &(i, j, v) in nz {
                     for c in 0..NX {
@@ -375,20 +420,9 @@ impl Factor {
                 p_next = 0.5 * (pk + pk.transpose());
             }
         }
-        self.sens.clear();
         self.schur = None;
         if n_l > 0 {
-            let mut m = self.h_ll.clone();
-            for j in 0..n_l {
-                let lin: Vec<Vv> = self.h_l.iter().map(|c| c[j]).collect();
-                let c: Vec<V12> = qp.e.iter().map(|e| e[j]).collect();
-                let (v, y) = self.ocp(qp, &lin, &c);
-                for i in 0..n_l {
-                    m[(i, j)] += self.foothold_row(qp, i, &v, &y);
-                }
-                self.sens.push((v, y));
-            }
-            let m = 0.5 * (&m + m.transpose());
+            let m = 0.5 * (&xi + xi.transpose());
             match Cholesky::new(m) {
                 Some(c) => self.schur = Some(c),
                 None => return false,
@@ -397,85 +431,72 @@ impl Factor {
         true
     }
 
-    /// Σ_k H_ℓ,kᵀ v_k + Σ_k (−E_k)ᵀ y_k for foothold coordinate i (the ℓ rows of the KKT).
-    fn foothold_row(&self, qp: &StageQp, i: usize, v: &[Vv], y: &[V12]) -> f64 {
-        let mut s = 0.0;
-        for k in 0..=qp.n_y {
-            s += self.h_l[k][i].dot(&v[k]);
-        }
-        for k in 0..qp.n_y {
-            s -= qp.e[k][i].dot(&y[k]);
-        }
-        s
-    }
-
-    /// Solves min Σ ½ v_kᵀ H_k v_k + lin_kᵀ v_k s.t. x_{k+1} = A x_k + B u_k + c_k, x_0 = 0, and
-    /// returns v and the multipliers y of the dynamics rows.
-    fn ocp(&self, qp: &StageQp, lin: &[Vv], c: &[V12]) -> (Vec<Vv>, Vec<V12>) {
-        let n = qp.n_y;
+    /// Solves H Δz + Eᵀ Δy = g, E Δz = r in stage form: `g` per stage and on the footholds,
+    /// `r` per dynamics block. It is min ½ΔzᵀHΔz − gᵀΔz s.t. x_{k+1} = A x_k + B u_k + E ℓ + r_k.
+    pub fn solve(&self, qp: &StageQp, g_stage: &[Vv], g_l: &DVector<f64>, r: &[V12]) -> Step {
+        let (n, n_l) = (qp.n_y, qp.n_l);
+        let lin = |k: usize| -g_stage[k];
+        // Backward: the cost-to-go's linear terms p (in x) and ζ (in ℓ), the feed-forward kk.
         let mut kk = vec![V13::zeros(); n];
-        let mut p_vec: V12 = lin[n].fixed_rows::<NX>(0).into();
+        let mut p_vec: V12 = -g_stage[n].fixed_rows::<NX>(0);
+        let mut zeta = DVector::zeros(n_l);
         for k in (0..n).rev() {
-            let t = self.p[k] * c[k] + p_vec;
-            let rb: V13 = lin[k].fixed_rows::<NU>(NX) + b_tr_times(&qp.bt[k], &t);
-            let mut r = rb;
-            forward_sub(&self.l[k], &mut r);
-            backward_sub(&self.l[k], &mut r);
-            kk[k] = -r;
+            let t = self.p[k] * r[k] + p_vec;
+            let lk = lin(k);
+            let rb: V13 = lk.fixed_rows::<NU>(NX) + b_tr_times(&qp.bt[k], &t);
+            let mut kv = rb;
+            forward_sub(&self.l[k], &mut kv);
+            backward_sub(&self.l[k], &mut kv);
+            kk[k] = -kv;
+            if n_l > 0 {
+                zeta += qp.e[k].tr_mul(&t) + self.z_next[k].tr_mul(&r[k])
+                    + self.g_bar[k].tr_mul(&kk[k]);
+            }
             if k > 0 {
-                p_vec = lin[k].fixed_rows::<NX>(0)
+                p_vec = lk.fixed_rows::<NX>(0)
                     + a_tr_times(&qp.a_nz[k], &t)
                     + self.k_gain[k].tr_mul(&rb);
             }
         }
+        let l = match &self.schur {
+            Some(schur) => -schur.solve(&(zeta - g_l)),
+            None => DVector::zeros(0),
+        };
+        // Forward.
         let mut v = vec![Vv::zeros(); n + 1];
         let mut x = V12::zeros();
         for k in 0..n {
-            let u = if k > 0 {
-                self.k_gain[k] * x + kk[k]
-            } else {
-                kk[k]
-            };
+            let mut u = kk[k];
+            if k > 0 {
+                u += self.k_gain[k] * x;
+            }
+            if n_l > 0 {
+                u += &self.k_l[k] * &l;
+            }
             v[k].fixed_rows_mut::<NX>(0).copy_from(&x);
             v[k].fixed_rows_mut::<NU>(NX).copy_from(&u);
-            x = a_times(&qp.a_nz[k], &x) + b_times(&qp.bt[k], &u) + c[k];
+            x = a_times(&qp.a_nz[k], &x) + b_times(&qp.bt[k], &u) + r[k];
+            if n_l > 0 {
+                x += &qp.e[k] * &l;
+            }
         }
         v[n].fixed_rows_mut::<NX>(0).copy_from(&x);
-        // Stationarity in x_{k+1}: (H v)_x + lin_x + y_k − A_{k+1}ᵀ y_{k+1} = 0.
+        // Stationarity in x_{k+1}: (H v)_x + (H_ℓ ℓ)_x − g_x + y_k − A_{k+1}ᵀ y_{k+1} = 0.
         let mut y = vec![V12::zeros(); n];
         let mut y_next = V12::zeros();
         for k in (0..n).rev() {
             let h = &self.h[k + 1];
-            let hv: V12 = h.fixed_view::<NX, NV>(0, 0) * v[k + 1] + lin[k + 1].fixed_rows::<NX>(0);
+            let mut hv: V12 =
+                h.fixed_view::<NX, NV>(0, 0) * v[k + 1] - g_stage[k + 1].fixed_rows::<NX>(0);
+            if n_l > 0 {
+                hv += self.h_l[k + 1].fixed_rows::<NX>(0) * &l;
+            }
             let mut yk: V12 = -hv;
             if k + 1 < n {
                 yk += a_tr_times(&qp.a_nz[k + 1], &y_next);
             }
             y[k] = yk;
             y_next = yk;
-        }
-        (v, y)
-    }
-    /// Solves H Δz + Eᵀ Δy = g, E Δz = r in stage form: `g` per stage and on the footholds,
-    /// `r` per dynamics block.
-    pub fn solve(&self, qp: &StageQp, g_stage: &[Vv], g_l: &DVector<f64>, r: &[V12]) -> Step {
-        let lin: Vec<Vv> = g_stage.iter().map(|g| -g).collect();
-        let (mut v, mut y) = self.ocp(qp, &lin, r);
-        let mut l = DVector::zeros(qp.n_l);
-        if let Some(schur) = &self.schur {
-            let mut rhs = g_l.clone();
-            for i in 0..qp.n_l {
-                rhs[i] -= self.foothold_row(qp, i, &v, &y);
-            }
-            l = schur.solve(&rhs);
-            for (j, (sv, sy)) in self.sens.iter().enumerate() {
-                for (a, b) in v.iter_mut().zip(sv) {
-                    *a += l[j] * b;
-                }
-                for (a, b) in y.iter_mut().zip(sy) {
-                    *a += l[j] * b;
-                }
-            }
         }
         Step { v, l, y }
     }

@@ -128,8 +128,14 @@ impl Mpc {
     }
 
     /// Solves one MPC problem with the configured solver (clarabel where the structured one
-    /// does not converge).
+    /// does not converge). The problem is solved moved to the CoM's (x, y), so that the
+    /// solvers' relative tolerances mean the same wherever the robot walks.
     pub fn solve(&mut self, input: &MpcInput) -> MpcPlan {
+        let d = Vector3::new(input.x0.r.x, input.x0.r.y, 0.0);
+        self.solve_at_origin(&input.translated(-d)).translated(d)
+    }
+
+    fn solve_at_origin(&mut self, input: &MpcInput) -> MpcPlan {
         let start = Instant::now();
         if self.settings.solver == MpcSolver::Riccati {
             if let Some(plan) = self.solve_structured(input, start) {

@@ -38,6 +38,7 @@ pub fn build(id: RobotId, n: &Counters, st: &AgentStats) -> AgentReport {
         mpc_solve_ms_median: pct(0.5),
         mpc_solve_ms_p99: pct(0.99),
         mpc_failures: st.mpc_failures,
+        mpc_solver_fallbacks: st.mpc_solver_fallbacks,
         mpc_solves: solve.len() as u64,
         stand_fallback_ticks: st.stand_fallback_ticks,
         clipped_joint_ticks: st.clipped_joint_ticks,

@@ -168,6 +168,7 @@ fn agent_report(id: u16) -> AgentReport {
         mpc_solve_ms_median: None,
         mpc_solve_ms_p99: None,
         mpc_failures: 0,
+        mpc_solver_fallbacks: 0,
         mpc_solves: 0,
         stand_fallback_ticks: 0,
         clipped_joint_ticks: 0,

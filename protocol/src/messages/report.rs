@@ -91,6 +91,8 @@ pub struct AgentReport {
     pub mpc_solve_ms_p99: Option<f64>,
     /// MPC solves that failed.
     pub mpc_failures: u64,
+    /// Structured MPC solves that did not converge and were solved again by clarabel.
+    pub mpc_solver_fallbacks: u64,
     /// MPC solves that ran.
     pub mpc_solves: u64,
     /// Ticks spent in the stand fallback (no usable MPC plan).
