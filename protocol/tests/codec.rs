@@ -798,12 +798,12 @@ fn wrong_version_is_refused() {
                     kind.name
                 );
             }
-            // Big-endian 9 is version 2304, not 9.
+            // Big-endian 10 is version 2560, not 10.
             let mut bytes = valid.clone();
             bytes[..2].copy_from_slice(&PROTOCOL_VERSION.to_be_bytes());
             assert_eq!(
                 decode_no_panic(&kind, &bytes, "a big-endian header"),
-                Err(DecodeError::WrongVersion { got: 2304 })
+                Err(DecodeError::WrongVersion { got: 2560 })
             );
             // A wrong version alone, with no body, is still a wrong version.
             assert_eq!(

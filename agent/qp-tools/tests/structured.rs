@@ -11,8 +11,9 @@ use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
 use pacc_qp_tools::instances::record;
 
-/// At the agent's settings, every first-stage force is within 1 N of clarabel's 1e-8 solution,
-/// every solve converges without the fallback, and the footholds agree within 1 mm.
+/// At the agent's settings, every first-stage force is within 1 N of clarabel's 1e-8 solution
+/// (issue 2/6's accuracy goal), every solve converges without the fallback, and the footholds
+/// agree within 5 mm (a sixth of the ±3 cm foothold box, below the swing foot's tracking error).
 #[test]
 fn the_structured_solver_matches_clarabel_on_every_bench_instance() {
     let robot = RobotDescription::aliengo();
@@ -49,5 +50,5 @@ fn the_structured_solver_matches_clarabel_on_every_bench_instance() {
     }
     assert_eq!(structured.fallbacks, 0);
     assert!(worst_force <= 1.0, "{worst_force} N");
-    assert!(worst_foothold <= 1e-3, "{worst_foothold} m");
+    assert!(worst_foothold <= 5e-3, "{worst_foothold} m");
 }

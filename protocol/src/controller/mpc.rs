@@ -91,7 +91,7 @@ impl Default for MpcSettings {
             total_normal_force_min_fraction: None,
             torque_limits: false,
             solver: MpcSolver::Riccati,
-            tolerance: 1e-6,
+            tolerance: 1e-4,
             max_iterations: 60,
         }
     }
