@@ -343,24 +343,21 @@ fn main() {
     );
     println!(
         "{}",
-        d.line("(d)  reference: clarabel, tuned, tol 1e-8, new solver", None)
+        d.line(
+            "(d)  reference: clarabel, tuned, tol 1e-8, new solver",
+            None
+        )
     );
     println!(
         "{} ({e_fallbacks} fallbacks to clarabel in the timed passes)",
         e.line("(e)  structured interior point (agent)", Some(&d))
     );
-    println!(
-        "{}",
-        a_far.line("far (a)  clarabel, cached", Some(&d_far))
-    );
+    println!("{}", a_far.line("far (a)  clarabel, cached", Some(&d_far)));
     println!(
         "{} ({e_far_fallbacks} fallbacks)",
         e_far.line("far (e)  structured", Some(&d_far))
     );
-    println!(
-        "{}",
-        d_far.line("far (d)  reference", None)
-    );
+    println!("{}", d_far.line("far (d)  reference", None));
     // Where the naive QP differs by modelling: a foot touching down at stage 0 keeps its
     // measured position there (p₀ is data) while the tuned QP optimizes that foothold.
     let stage0_td: Vec<bool> = inputs
@@ -395,7 +392,10 @@ fn main() {
                 let (r, _, fb) = cached_passes(&mm, &s, inp);
                 println!(
                     "{} ({fb} fallbacks)",
-                    r.line(&format!("sweep {name} tol {tol:.0e} {set}"), Some(reference))
+                    r.line(
+                        &format!("sweep {name} tol {tol:.0e} {set}"),
+                        Some(reference)
+                    )
                 );
             }
         }

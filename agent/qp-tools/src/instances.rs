@@ -234,4 +234,3 @@ pub fn record(robot: &RobotDescription, model: &BodyModel, settings: &WalkSettin
     }
     rec
 }
-

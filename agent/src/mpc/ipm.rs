@@ -120,12 +120,7 @@ pub fn solve(
             u
         })
         .collect();
-    let pr = Problem {
-        qp,
-        eq,
-        ineq,
-        used,
-    };
+    let pr = Problem { qp, eq, ineq, used };
     let (e, h) = data.b.split_at(n_eq);
     let q = &data.q;
     let p = &data.p_diag;

@@ -12,9 +12,7 @@
 //! n_ℓ × n_ℓ Cholesky solve the whole KKT system exactly.
 
 use super::problem::{Layout, QpData};
-use nalgebra::{
-    Cholesky, Const, DMatrix, DVector, Dim, Dyn, Matrix, OMatrix, SMatrix, SVector, StorageMut,
-};
+use nalgebra::{Cholesky, Const, DMatrix, DVector, Dyn, OMatrix, SMatrix, SVector};
 
 /// Base state size.
 pub const NX: usize = 12;
@@ -28,7 +26,6 @@ type M12x13 = SMatrix<f64, NX, NU>;
 type M13x12 = SMatrix<f64, NU, NX>;
 type M13 = SMatrix<f64, NU, NU>;
 type Mv = SMatrix<f64, NV, NV>;
-type Mb = SMatrix<f64, NB, NU>;
 /// Rows of x that the inputs move in one step (ω, ṙ).
 const NB: usize = 6;
 type V12 = SVector<f64, NX>;
@@ -73,8 +70,9 @@ pub struct StageQp {
     pub slots: Vec<Slot>,
     /// A_k − I as (row, column, value) (A_0 is never used: x_0 = 0 in the Newton system).
     a_nz: Vec<Vec<(usize, usize, f64)>>,
-    /// The rows of B_k on (ω, ṙ): forces do not move Θ and r within one step (eq. 9).
-    bt: Vec<Mb>,
+    /// The non-zeros of B_k as (row, column, value): only rows ω, ṙ (forces do not move Θ and
+    /// r within one step, eq. 9), four per force (its moment and its acceleration).
+    b_nz: Vec<Vec<(usize, usize, f64)>>,
     /// E_k (12 × n_ℓ).
     e: Vec<OMatrix<f64, Const<NX>, Dyn>>,
     rows: Vec<Row>,
@@ -131,7 +129,9 @@ impl StageQp {
             if r < layout.n_eq {
                 let (k, i) = (r / NX, r % NX);
                 match slots[c] {
-                    Slot::Stage { k: s, i: j } if s == k + 1 && j < NX => next_coeff[k][(i, j)] += v,
+                    Slot::Stage { k: s, i: j } if s == k + 1 && j < NX => {
+                        next_coeff[k][(i, j)] += v
+                    }
                     Slot::Stage { k: s, i: j } if s == k && j < NX => a[k][(i, j)] -= v,
                     Slot::Stage { k: s, i: j } if s == k => b[k][(i, j - NX)] -= v,
                     Slot::Foothold(j) => e[k][(i, j)] -= v,
@@ -151,13 +151,29 @@ impl StageQp {
                 }
             }
         }
-        if next_coeff.iter().any(|m| (m - M12::identity()).amax() > 0.0) {
+        if next_coeff
+            .iter()
+            .any(|m| (m - M12::identity()).amax() > 0.0)
+        {
             return Err(NotStaged("x_{k+1} without a unit coefficient".into()));
         }
         if b.iter().any(|b| b.fixed_rows::<NB>(0).amax() > 0.0) {
             return Err(NotStaged("an input moves Θ or r within one step".into()));
         }
-        let bt = b.iter().map(|b| b.fixed_rows::<NB>(NX - NB).into()).collect();
+        let b_nz = b
+            .iter()
+            .map(|b| {
+                let mut nz = Vec::new();
+                for j in 0..NU {
+                    for i in NX - NB..NX {
+                        if b[(i, j)] != 0.0 {
+                            nz.push((i, j, b[(i, j)]));
+                        }
+                    }
+                }
+                nz
+            })
+            .collect();
         let a_nz = a
             .iter()
             .enumerate()
@@ -189,7 +205,7 @@ impl StageQp {
             n_l,
             slots,
             a_nz,
-            bt,
+            b_nz,
             e,
             rows,
             p_stage,
@@ -216,16 +232,74 @@ fn a_tr_times(nz: &[(usize, usize, f64)], x: &V12) -> V12 {
     out
 }
 
-/// B_k u (rows ω, ṙ only).
-fn b_times(bt: &Mb, u: &V13) -> V12 {
-    let mut out = V12::zeros();
-    out.fixed_rows_mut::<NB>(NX - NB).copy_from(&(bt * u));
+/// x + B_k u.
+fn add_b_times(nz: &[(usize, usize, f64)], u: &V13, x: &mut V12) {
+    for &(i, j, v) in nz {
+        x[i] += v * u[j];
+    }
+}
+
+/// out += B_kᵀ T, for T (rows of x) and out (rows of u) column-major, column by column.
+fn add_b_tr_times(nz: &[(usize, usize, f64)], t: &[f64], out: &mut [f64]) {
+    for (tc, oc) in t.chunks_exact(NX).zip(out.chunks_exact_mut(NU)) {
+        let tc: &[f64; NX] = tc.try_into().expect("a column of x");
+        let oc: &mut [f64; NU] = oc.try_into().expect("a column of u");
+        for &(i, j, v) in nz {
+            oc[j] += v * tc[i];
+        }
+    }
+}
+
+/// The R × C block of `m` (`rows` rows, column-major) at (r0, c0), copied column by column.
+fn block<const R: usize, const C: usize>(
+    m: &[f64],
+    rows: usize,
+    r0: usize,
+    c0: usize,
+) -> SMatrix<f64, R, C> {
+    let mut out = SMatrix::<f64, R, C>::zeros();
+    for (c, col) in out.as_mut_slice().chunks_exact_mut(R).enumerate() {
+        let start = rows * (c0 + c) + r0;
+        col.copy_from_slice(&m[start..start + R]);
+    }
     out
 }
 
-/// B_kᵀ t.
-fn b_tr_times(bt: &Mb, t: &V12) -> V13 {
-    bt.tr_mul(&t.fixed_rows::<NB>(NX - NB).into_owned())
+/// Rows r0..r0 + R of every column of `m` (`rows` rows, column-major) as an R-row matrix.
+fn row_block<const R: usize>(m: &[f64], rows: usize, r0: usize) -> OMatrix<f64, Const<R>, Dyn> {
+    let cols = m.len() / rows;
+    let mut out = OMatrix::zeros_generic(Const::<R>, Dyn(cols));
+    for (c, col) in out.as_mut_slice().chunks_exact_mut(R).enumerate() {
+        let start = rows * c + r0;
+        col.copy_from_slice(&m[start..start + R]);
+    }
+    out
+}
+
+/// Σ a_i b_i.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// out += α aᵀ b for column-major a (`rows` × ·) and b (`rows` × ·), out (a's columns × b's).
+fn add_tr_mul(alpha: f64, a: &[f64], b: &[f64], rows: usize, out: &mut [f64]) {
+    let n_a = a.len() / rows;
+    for (j, bc) in b.chunks_exact(rows).enumerate() {
+        for (i, ac) in a.chunks_exact(rows).enumerate() {
+            out[n_a * j + i] += alpha * dot(ac, bc);
+        }
+    }
+}
+
+/// out[:, j] += v · m[:, i] for 12-row column-major matrices (a sparse right factor).
+fn add_column(out: &mut [f64], j: usize, m: &[f64], i: usize, v: f64) {
+    let src: &[f64; NX] = m[NX * i..NX * (i + 1)].try_into().expect("a column");
+    let dst: &mut [f64; NX] = (&mut out[NX * j..NX * (j + 1)])
+        .try_into()
+        .expect("a column");
+    for r in 0..NX {
+        dst[r] += v * src[r];
+    }
 }
 
 /// The factorization of one Newton system (fixed barrier weights W), its buffers reused from
@@ -240,11 +314,11 @@ pub struct Factor {
     p: Vec<M12>,
     /// Cholesky factor L_k of the reduced input Hessian R̄_k = L Lᵀ.
     l: Vec<M13>,
-    k_gain: Vec<M13x12>,
-    /// Z_{k+1}, Ḡ_k (the inputs' coupling to ℓ) and K^ℓ_k = −R̄⁻¹ Ḡ.
+    /// Y_k = L⁻¹ S̄_k: the gain is K = −L⁻ᵀ Y, applied as such (never formed).
+    y: Vec<M13x12>,
+    /// Z_{k+1} and Y^ℓ_k = L⁻¹ Ḡ_k, with Ḡ the inputs' coupling to ℓ.
     z_next: Vec<OMatrix<f64, Const<NX>, Dyn>>,
-    g_bar: Vec<OMatrix<f64, Const<NU>, Dyn>>,
-    k_l: Vec<OMatrix<f64, Const<NU>, Dyn>>,
+    y_l: Vec<OMatrix<f64, Const<NU>, Dyn>>,
     /// Cholesky of Ξ_0 + H_ℓℓ, the footholds' reduced Hessian.
     schur: Option<Cholesky<f64, Dyn>>,
 }
@@ -262,34 +336,60 @@ pub struct Step {
     pub y: Vec<V12>,
 }
 
-/// L⁻¹ b for lower-triangular L (13 × 13), b with any number of columns.
-fn forward_sub<C: Dim, S: StorageMut<f64, Const<NU>, C>>(
-    l: &M13,
-    b: &mut Matrix<f64, Const<NU>, C, S>,
-) {
-    for mut col in b.column_iter_mut() {
+/// The lower Cholesky factor of the symmetric positive-definite `a` (13 × 13, its lower
+/// triangle read), right-looking and column by column; None if a pivot is not positive.
+fn cholesky(a: &M13) -> Option<M13> {
+    let mut l = *a;
+    let m: &mut [f64; NU * NU] = l.as_mut_slice().try_into().expect("13 × 13");
+    for j in 0..NU {
+        let d = m[NU * j + j];
+        if d.is_nan() || d <= 0.0 {
+            return None;
+        }
+        let d = d.sqrt();
+        m[NU * j + j] = d;
+        for i in j + 1..NU {
+            m[NU * j + i] /= d;
+        }
+        for c in j + 1..NU {
+            let f = m[NU * j + c];
+            for i in c..NU {
+                m[NU * c + i] -= m[NU * j + i] * f;
+            }
+        }
+        for i in 0..j {
+            m[NU * j + i] = 0.0;
+        }
+    }
+    Some(l)
+}
+
+/// L⁻¹ b for lower-triangular L (13 × 13), b column-major with 13 rows.
+fn forward_sub(l: &M13, b: &mut [f64]) {
+    let l: &[f64; NU * NU] = l.as_slice().try_into().expect("13 × 13");
+    for col in b.chunks_exact_mut(NU) {
+        let col: &mut [f64; NU] = col.try_into().expect("a column");
         for j in 0..NU {
-            let x = col[j] / l[(j, j)];
+            let x = col[j] / l[NU * j + j];
             col[j] = x;
             for i in j + 1..NU {
-                col[i] -= l[(i, j)] * x;
+                col[i] -= l[NU * j + i] * x;
             }
         }
     }
 }
 
 /// L⁻ᵀ b.
-fn backward_sub<C: Dim, S: StorageMut<f64, Const<NU>, C>>(
-    l: &M13,
-    b: &mut Matrix<f64, Const<NU>, C, S>,
-) {
-    for mut col in b.column_iter_mut() {
+fn backward_sub(l: &M13, b: &mut [f64]) {
+    let l: &[f64; NU * NU] = l.as_slice().try_into().expect("13 × 13");
+    for col in b.chunks_exact_mut(NU) {
+        let col: &mut [f64; NU] = col.try_into().expect("a column");
         for i in (0..NU).rev() {
             let mut v = col[i];
             for j in i + 1..NU {
-                v -= l[(j, i)] * col[j];
+                v -= l[NU * i + j] * col[j];
             }
-            col[i] = v / l[(i, i)];
+            col[i] = v / l[NU * i + i];
         }
     }
 }
@@ -304,10 +404,9 @@ impl Factor {
             h_ll: DMatrix::zeros(n_l, n_l),
             p: vec![M12::zeros(); n],
             l: vec![M13::zeros(); n],
-            k_gain: vec![M13x12::zeros(); n],
+            y: vec![M13x12::zeros(); n],
             z_next: vec![OMatrix::zeros_generic(Const::<NX>, Dyn(n_l)); n],
-            g_bar: vec![OMatrix::zeros_generic(Const::<NU>, Dyn(n_l)); n],
-            k_l: vec![OMatrix::zeros_generic(Const::<NU>, Dyn(n_l)); n],
+            y_l: vec![OMatrix::zeros_generic(Const::<NU>, Dyn(n_l)); n],
             schur: None,
         }
     }
@@ -316,20 +415,24 @@ impl Factor {
     pub fn factor(&mut self, qp: &StageQp, w: &[f64], used: &[[bool; NU]]) -> bool {
         let (n, n_l) = (qp.n_y, qp.n_l);
         for (h, d) in self.h.iter_mut().zip(&qp.p_stage) {
-            h.fill(0.0);
-            h.set_diagonal(d);
+            let hs = h.as_mut_slice();
+            hs.fill(0.0);
+            for (i, v) in d.iter().enumerate() {
+                hs[NV * i + i] = *v;
+            }
         }
         for c in self.h_l.iter_mut() {
-            c.fill(0.0);
+            c.as_mut_slice().fill(0.0);
         }
         self.h_ll.fill(0.0);
         self.h_ll.set_diagonal(&qp.p_foothold);
         for (row, &wr) in qp.rows.iter().zip(w) {
             if let Some(k) = row.stage {
-                let hk = &mut self.h[k];
+                let hk: &mut [f64; NV * NV] = self.h[k].as_mut_slice().try_into().expect("25 × 25");
                 for &(i, gi) in &row.stage_entries {
+                    let wg = wr * gi;
                     for &(j, gj) in &row.stage_entries {
-                        hk[(i, j)] += wr * gi * gj;
+                        hk[NV * j + i] += wg * gj;
                     }
                     for &(j, gj) in &row.foothold_entries {
                         self.h_l[k][(i, j)] += wr * gi * gj;
@@ -350,74 +453,89 @@ impl Factor {
                 }
             }
         }
-        let mut p_next: M12 = self.h[n].fixed_view::<NX, NX>(0, 0).into();
-        let mut z: OMatrix<f64, Const<NX>, Dyn> = self.h_l[n].fixed_rows::<NX>(0).into_owned();
+        let mut p_next: M12 = block(self.h[n].as_slice(), NV, 0, 0);
+        let mut z = row_block::<NX>(self.h_l[n].as_slice(), NV, 0);
         let mut xi = self.h_ll.clone();
         for k in (0..n).rev() {
             self.p[k] = p_next;
-            let (nz, bt, hk) = (&qp.a_nz[k], &qp.bt[k], &self.h[k]);
+            let (nz, bz, hk) = (&qp.a_nz[k], &qp.b_nz[k], self.h[k].as_slice());
             // P A = P + P N.
             let mut pa = p_next;
             for &(i, j, v) in nz {
-                for r in 0..NX {
-                    pa[(r, j)] += p_next[(r, i)] * v;
-                }
+                add_column(pa.as_mut_slice(), j, p_next.as_slice(), i, v);
             }
-            let pb: M12x13 = p_next.fixed_columns::<NB>(NX - NB) * bt;
-            let mut rb: M13 =
-                hk.fixed_view::<NU, NU>(NX, NX) + bt.tr_mul(&pb.fixed_rows::<NB>(NX - NB));
+            // P B, then R̄ = R + Bᵀ (P B).
+            let mut pb = M12x13::zeros();
+            for &(i, j, v) in bz {
+                add_column(pb.as_mut_slice(), j, p_next.as_slice(), i, v);
+            }
+            let mut rb: M13 = block(hk, NV, NX, NX);
+            add_b_tr_times(bz, pb.as_slice(), rb.as_mut_slice());
             for i in 0..NU {
                 rb[(i, i)] += REG;
             }
-            let Some(c) = Cholesky::new(rb) else {
+            let Some(l) = cholesky(&rb) else {
                 return false;
             };
-            self.l[k] = c.unpack();
-            // Y = L⁻¹ S̄, K = −L⁻ᵀ Y, P_k = Q + Aᵀ P A − Yᵀ Y (x_0 = 0: not needed at k = 0).
-            let mut y: M13x12 =
-                hk.fixed_view::<NU, NX>(NX, 0) + bt.tr_mul(&pa.fixed_rows::<NB>(NX - NB));
+            self.l[k] = l;
+            // Y = L⁻¹ S̄, P_k = Q + Aᵀ P A − Yᵀ Y (x_0 = 0: not needed at k = 0).
+            let mut y: M13x12 = block(hk, NV, NX, 0);
             if k > 0 {
-                forward_sub(&self.l[k], &mut y);
-                let mut kg = -y;
-                backward_sub(&self.l[k], &mut kg);
-                self.k_gain[k] = kg;
+                add_b_tr_times(bz, pa.as_slice(), y.as_mut_slice());
+                forward_sub(&self.l[k], y.as_mut_slice());
+                self.y[k] = y;
             }
             if n_l > 0 {
-                // T = P E + Z, Ḡ = H_uℓ + Bᵀ T, Yg = L⁻¹ Ḡ, K^ℓ = −L⁻ᵀ Yg,
+                // T = P E + Z, Ḡ = H_uℓ + Bᵀ T, Yg = L⁻¹ Ḡ,
                 // Ξ += Eᵀ T + Zᵀ E − Ygᵀ Yg, Z_k = H_xℓ + Aᵀ T − Yᵀ Yg.
                 let e = &qp.e[k];
                 let t = p_next * e + &z;
-                let g_bar = self.h_l[k].fixed_rows::<NU>(NX)
-                    + bt.tr_mul(&t.fixed_rows::<NB>(NX - NB));
-                let mut yg = g_bar.clone();
-                forward_sub(&self.l[k], &mut yg);
-                let mut kl = -&yg;
-                backward_sub(&self.l[k], &mut kl);
-                xi += e.tr_mul(&t) + z.tr_mul(e) - yg.tr_mul(&yg);
+                let mut yg = row_block::<NU>(self.h_l[k].as_slice(), NV, NX);
+                add_b_tr_times(bz, t.as_slice(), yg.as_mut_slice());
+                forward_sub(&self.l[k], yg.as_mut_slice());
+                let xs = xi.as_mut_slice();
+                add_tr_mul(1.0, e.as_slice(), t.as_slice(), NX, xs);
+                add_tr_mul(1.0, z.as_slice(), e.as_slice(), NX, xs);
+                add_tr_mul(-1.0, yg.as_slice(), yg.as_slice(), NU, xs);
                 if k > 0 {
-                    let mut zk = self.h_l[k].fixed_rows::<NX>(0) + &t;
-                    for &(i, j, v) in nz {
-                        for c in 0..n_l {
-                            zk[(j, c)] += v * t[(i, c)];
+                    let mut zk = row_block::<NX>(self.h_l[k].as_slice(), NV, 0);
+                    let zs = zk.as_mut_slice();
+                    for (zc, tc) in zs.chunks_exact_mut(NX).zip(t.as_slice().chunks_exact(NX)) {
+                        for (a, b) in zc.iter_mut().zip(tc) {
+                            *a += b;
+                        }
+                        for &(i, j, v) in nz {
+                            zc[j] += v * tc[i];
                         }
                     }
-                    zk -= y.tr_mul(&yg);
+                    add_tr_mul(-1.0, y.as_slice(), yg.as_slice(), NU, zk.as_mut_slice());
                     self.z_next[k] = std::mem::replace(&mut z, zk);
                 } else {
                     self.z_next[k] = z.clone();
                 }
-                self.g_bar[k] = g_bar;
-                self.k_l[k] = kl;
+                self.y_l[k] = yg;
             }
             if k > 0 {
-                let mut qb: M12 = hk.fixed_view::<NX, NX>(0, 0) + pa;
-                for &(i, j, v) in nz {
-                    for c in 0..NX {
-                        qb[(j, c)] += v * pa[(i, c)];
+                let mut qb: M12 = block(hk, NV, 0, 0);
+                let (qs, ps) = (qb.as_mut_slice(), pa.as_slice());
+                for (qc, pc) in qs.chunks_exact_mut(NX).zip(ps.chunks_exact(NX)) {
+                    for (a, b) in qc.iter_mut().zip(pc) {
+                        *a += b;
+                    }
+                    for &(i, j, v) in nz {
+                        qc[j] += v * pc[i];
                     }
                 }
-                let pk = qb - y.tr_mul(&y);
-                p_next = 0.5 * (pk + pk.transpose());
+                // The upper triangle of Q̄ − YᵀY, mirrored: P stays exactly symmetric.
+                for j in 0..NX {
+                    for i in 0..=j {
+                        let yc = y.as_slice();
+                        let v = 0.5 * (qb[(i, j)] + qb[(j, i)])
+                            - dot(&yc[NU * i..NU * (i + 1)], &yc[NU * j..NU * (j + 1)]);
+                        p_next[(i, j)] = v;
+                        p_next[(j, i)] = v;
+                    }
+                }
             }
         }
         self.schur = None;
@@ -436,27 +554,34 @@ impl Factor {
     pub fn solve(&self, qp: &StageQp, g_stage: &[Vv], g_l: &DVector<f64>, r: &[V12]) -> Step {
         let (n, n_l) = (qp.n_y, qp.n_l);
         let lin = |k: usize| -g_stage[k];
-        // Backward: the cost-to-go's linear terms p (in x) and ζ (in ℓ), the feed-forward kk.
-        let mut kk = vec![V13::zeros(); n];
+        // Backward: the cost-to-go's linear terms p (in x) and ζ (in ℓ), and w_k = L⁻¹ r̄_k;
+        // u_k = −L⁻ᵀ (Y x_k + Y^ℓ ℓ + w_k).
+        let mut w = vec![V13::zeros(); n];
         let mut p_vec: V12 = -g_stage[n].fixed_rows::<NX>(0);
         let mut zeta = DVector::zeros(n_l);
         for k in (0..n).rev() {
             let t = self.p[k] * r[k] + p_vec;
             let lk = lin(k);
-            let rb: V13 = lk.fixed_rows::<NU>(NX) + b_tr_times(&qp.bt[k], &t);
-            let mut kv = rb;
-            forward_sub(&self.l[k], &mut kv);
-            backward_sub(&self.l[k], &mut kv);
-            kk[k] = -kv;
+            let mut wk: V13 = lk.fixed_rows::<NU>(NX).into();
+            add_b_tr_times(&qp.b_nz[k], t.as_slice(), wk.as_mut_slice());
+            forward_sub(&self.l[k], wk.as_mut_slice());
             if n_l > 0 {
-                zeta += qp.e[k].tr_mul(&t) + self.z_next[k].tr_mul(&r[k])
-                    + self.g_bar[k].tr_mul(&kk[k]);
+                let zs = zeta.as_mut_slice();
+                add_tr_mul(1.0, qp.e[k].as_slice(), t.as_slice(), NX, zs);
+                add_tr_mul(1.0, self.z_next[k].as_slice(), r[k].as_slice(), NX, zs);
+                add_tr_mul(-1.0, self.y_l[k].as_slice(), wk.as_slice(), NU, zs);
             }
             if k > 0 {
-                p_vec = lk.fixed_rows::<NX>(0)
-                    + a_tr_times(&qp.a_nz[k], &t)
-                    + self.k_gain[k].tr_mul(&rb);
+                p_vec = lk.fixed_rows::<NX>(0) + a_tr_times(&qp.a_nz[k], &t);
+                add_tr_mul(
+                    -1.0,
+                    self.y[k].as_slice(),
+                    wk.as_slice(),
+                    NU,
+                    p_vec.as_mut_slice(),
+                );
             }
+            w[k] = wk;
         }
         let l = match &self.schur {
             Some(schur) => -schur.solve(&(zeta - g_l)),
@@ -466,16 +591,20 @@ impl Factor {
         let mut v = vec![Vv::zeros(); n + 1];
         let mut x = V12::zeros();
         for k in 0..n {
-            let mut u = kk[k];
+            let mut u = w[k];
             if k > 0 {
-                u += self.k_gain[k] * x;
+                u += self.y[k] * x;
             }
             if n_l > 0 {
-                u += &self.k_l[k] * &l;
+                u += &self.y_l[k] * &l;
             }
+            backward_sub(&self.l[k], u.as_mut_slice());
+            u = -u;
             v[k].fixed_rows_mut::<NX>(0).copy_from(&x);
             v[k].fixed_rows_mut::<NU>(NX).copy_from(&u);
-            x = a_times(&qp.a_nz[k], &x) + b_times(&qp.bt[k], &u) + r[k];
+            let mut next = a_times(&qp.a_nz[k], &x) + r[k];
+            add_b_times(&qp.b_nz[k], &u, &mut next);
+            x = next;
             if n_l > 0 {
                 x += &qp.e[k] * &l;
             }
@@ -485,11 +614,18 @@ impl Factor {
         let mut y = vec![V12::zeros(); n];
         let mut y_next = V12::zeros();
         for k in (0..n).rev() {
-            let h = &self.h[k + 1];
-            let mut hv: V12 =
-                h.fixed_view::<NX, NV>(0, 0) * v[k + 1] - g_stage[k + 1].fixed_rows::<NX>(0);
-            if n_l > 0 {
-                hv += self.h_l[k + 1].fixed_rows::<NX>(0) * &l;
+            let mut hv: V12 = -g_stage[k + 1].fixed_rows::<NX>(0);
+            let hs = self.h[k + 1].as_slice();
+            for (c, vc) in v[k + 1].iter().enumerate() {
+                for (a, b) in hv.iter_mut().zip(&hs[NV * c..NV * c + NX]) {
+                    *a += b * vc;
+                }
+            }
+            let hl = self.h_l[k + 1].as_slice();
+            for (c, lc) in l.iter().enumerate() {
+                for (a, b) in hv.iter_mut().zip(&hl[NV * c..NV * c + NX]) {
+                    *a += b * lc;
+                }
             }
             let mut yk: V12 = -hv;
             if k + 1 < n {

@@ -7,10 +7,10 @@
 use super::problem::{assemble, states, Layout, QpData};
 use super::riccati::StageQp;
 use super::{ipm, MpcInput, MpcModel, MpcPlan, MpcSettings, MpcStatus};
-use pacc_protocol::controller::MpcSolver;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::Vector3;
+use pacc_protocol::controller::MpcSolver;
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -164,16 +164,8 @@ impl Mpc {
         let qp = StageQp::new(layout, &self.data).ok()?;
         let s = &self.settings;
         let r = ipm::solve(layout, &self.data, &qp, s.tolerance, s.max_iterations)?;
-        r.converged.then(|| {
-            plan_from(
-                layout,
-                input,
-                &r.z,
-                MpcStatus::Solved,
-                r.iterations,
-                start,
-            )
-        })
+        r.converged
+            .then(|| plan_from(layout, input, &r.z, MpcStatus::Solved, r.iterations, start))
     }
 
     /// Clarabel, one cached solver per contact pattern.
