@@ -73,6 +73,8 @@ pub struct StageQp {
     /// The non-zeros of B_k as (row, column, value): only rows ω, ṙ (forces do not move Θ and
     /// r within one step, eq. 9), four per force (its moment and its acceleration).
     b_nz: Vec<Vec<(usize, usize, f64)>>,
+    /// The same rows, transposed and dense: B̃ᵀ (13 × 6), for the products with matrices.
+    b_t: Vec<SMatrix<f64, NU, NB>>,
     /// E_k (12 × n_ℓ).
     e: Vec<OMatrix<f64, Const<NX>, Dyn>>,
     rows: Vec<Row>,
@@ -205,6 +207,10 @@ impl StageQp {
             n_l,
             slots,
             a_nz,
+            b_t: b
+                .iter()
+                .map(|b| b.fixed_rows::<NB>(NX - NB).transpose())
+                .collect(),
             b_nz,
             e,
             rows,
@@ -236,17 +242,6 @@ fn a_tr_times(nz: &[(usize, usize, f64)], x: &V12) -> V12 {
 fn add_b_times(nz: &[(usize, usize, f64)], u: &V13, x: &mut V12) {
     for &(i, j, v) in nz {
         x[i] += v * u[j];
-    }
-}
-
-/// out += B_kᵀ T, for T (rows of x) and out (rows of u) column-major, column by column.
-fn add_b_tr_times(nz: &[(usize, usize, f64)], t: &[f64], out: &mut [f64]) {
-    for (tc, oc) in t.chunks_exact(NX).zip(out.chunks_exact_mut(NU)) {
-        let tc: &[f64; NX] = tc.try_into().expect("a column of x");
-        let oc: &mut [f64; NU] = oc.try_into().expect("a column of u");
-        for &(i, j, v) in nz {
-            oc[j] += v * tc[i];
-        }
     }
 }
 
@@ -459,6 +454,7 @@ impl Factor {
         for k in (0..n).rev() {
             self.p[k] = p_next;
             let (nz, bz, hk) = (&qp.a_nz[k], &qp.b_nz[k], self.h[k].as_slice());
+            let b_t = &qp.b_t[k];
             // P A = P + P N.
             let mut pa = p_next;
             for &(i, j, v) in nz {
@@ -470,7 +466,7 @@ impl Factor {
                 add_column(pb.as_mut_slice(), j, p_next.as_slice(), i, v);
             }
             let mut rb: M13 = block(hk, NV, NX, NX);
-            add_b_tr_times(bz, pb.as_slice(), rb.as_mut_slice());
+            rb.gemm(1.0, b_t, &pb.fixed_rows::<NB>(NX - NB), 1.0);
             for i in 0..NU {
                 rb[(i, i)] += REG;
             }
@@ -481,7 +477,7 @@ impl Factor {
             // Y = L⁻¹ S̄, P_k = Q + Aᵀ P A − Yᵀ Y (x_0 = 0: not needed at k = 0).
             let mut y: M13x12 = block(hk, NV, NX, 0);
             if k > 0 {
-                add_b_tr_times(bz, pa.as_slice(), y.as_mut_slice());
+                y.gemm(1.0, b_t, &pa.fixed_rows::<NB>(NX - NB), 1.0);
                 forward_sub(&self.l[k], y.as_mut_slice());
                 self.y[k] = y;
             }
@@ -491,7 +487,7 @@ impl Factor {
                 let e = &qp.e[k];
                 let t = p_next * e + &z;
                 let mut yg = row_block::<NU>(self.h_l[k].as_slice(), NV, NX);
-                add_b_tr_times(bz, t.as_slice(), yg.as_mut_slice());
+                yg.gemm(1.0, b_t, &t.fixed_rows::<NB>(NX - NB), 1.0);
                 forward_sub(&self.l[k], yg.as_mut_slice());
                 let xs = xi.as_mut_slice();
                 add_tr_mul(1.0, e.as_slice(), t.as_slice(), NX, xs);
@@ -563,7 +559,7 @@ impl Factor {
             let t = self.p[k] * r[k] + p_vec;
             let lk = lin(k);
             let mut wk: V13 = lk.fixed_rows::<NU>(NX).into();
-            add_b_tr_times(&qp.b_nz[k], t.as_slice(), wk.as_mut_slice());
+            wk.gemv(1.0, &qp.b_t[k], &t.fixed_rows::<NB>(NX - NB), 1.0);
             forward_sub(&self.l[k], wk.as_mut_slice());
             if n_l > 0 {
                 let zs = zeta.as_mut_slice();
