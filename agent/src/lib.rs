@@ -15,7 +15,8 @@
 //! - [`footholds`]: nominal footholds, eq. (1), (3), (4).
 //! - [`swing`]: cubic swing splines.
 //! - [`terrain`]: the blind ground-plane estimate from the feet (inclination of eq. (3)).
-//! - [`mpc`]: the SRBD MPC, eq. (9)–(21), as a sparse clarabel QP.
+//! - [`mpc`]: the SRBD MPC, eq. (9)–(21), as a QP solved by a stage-structured interior point
+//!   (clarabel as reference and fallback).
 //! - [`lowlevel`]: stance −Jᵀf, swing Cartesian PD, torque clipping.
 //! - [`locomotion`]: the walking controller tying those together.
 //! - [`stand`]: joint PD to the home pose with gravity compensation (τ = −Jᵀf + PD).

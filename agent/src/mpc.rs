@@ -1,7 +1,8 @@
 //! The locomotion MPC (paper Sec. III-C-2): single rigid body eq. (9) with foothold dynamics
 //! eq. (10), linearized around the reference each solve, friction pyramid and force bounds
 //! eq. (20), ZMP inside the stance support polygon with slack eq. (15)/(21), cost eq. (17),
-//! solved as a sparse QP with clarabel.
+//! solved as a QP by the stage-structured interior point of [`ipm`] (clarabel as the reference
+//! and the fallback).
 //!
 //! ## The QP, and what was eliminated
 //! Per stage k = 0..n_y−1 the variables are the base state x_{k+1} = [Θ, r, ω^B, ṙ] (12), the
