@@ -37,6 +37,7 @@ pub mod gait_clock;
 pub mod geometry;
 pub mod guidance;
 pub mod kinematics;
+pub mod leg_odometry;
 pub mod locomotion;
 pub mod lowlevel;
 pub mod model;
