@@ -8,7 +8,10 @@
 //! - [`geometry`]: rotations and frames, the one copy every module uses.
 //! - [`kinematics`]: analytic leg kinematics and Jacobians of the Aliengo-class leg.
 //! - [`model`]: the single-rigid-body numbers (mass, CoM offset, inertia, home feet).
-//! - [`estimator`]: the state estimate from the robot's own sensors.
+//! - [`estimator`]: the state estimate from the robot's own sensors (base position and velocity
+//!   still from the simulator's ground truth).
+//! - [`leg_odometry`]: base position and velocity from the IMU and the stance legs (a linear
+//!   Kalman filter); not yet used by [`estimator`].
 //! - [`gait`]: periodic gait scheduler, contact flags δ over the horizon.
 //! - [`arm`]: PACC arm kinematics, tip-force estimate eq. (6)–(8), guidance angles.
 //! - [`guidance`]: the follower guidance of Fig. 3 with its low-pass filter.
