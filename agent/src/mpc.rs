@@ -16,12 +16,14 @@
 //! - [`problem`]: the variable layout of one contact pattern and the assembly of P, q, A, b.
 //! - [`solver`]: the solve: the structured interior point, or one clarabel solver per contact
 //!   pattern refreshed with `update_*` (the reference, and the fallback).
-//! - [`ipm`], [`riccati`]: the structured interior point and its stage-wise Newton solve.
+//! - [`ipm`], [`riccati`], [`stage_qp`]: the structured interior point, its stage-wise Newton
+//!   solve, and the QP in stage form.
 
 pub mod ipm;
 pub mod problem;
 pub mod riccati;
 pub mod solver;
+pub mod stage_qp;
 
 use nalgebra::{Matrix3, Vector3};
 pub use pacc_protocol::controller::{MpcSettings, MpcSolver};

@@ -6,7 +6,8 @@
 //! the inequality multipliers λ leaves (P + Gᵀ W G) Δz + Eᵀ Δy = g, E Δz = r with W = Λ S⁻¹.
 
 use super::problem::{Layout, QpData};
-use super::riccati::{Factor, Slot, StageQp, Vv, NU, NX};
+use super::riccati::Factor;
+use super::stage_qp::{Slot, StageQp, Vv, NU, NX};
 use nalgebra::{DVector, SVector};
 
 /// Fraction of the largest feasible step taken.

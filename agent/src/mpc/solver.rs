@@ -5,7 +5,7 @@
 //! need the full structure), tolerances from [`MpcSettings`].
 
 use super::problem::{assemble, states, Layout, QpData};
-use super::riccati::StageQp;
+use super::stage_qp::StageQp;
 use super::{ipm, MpcInput, MpcModel, MpcPlan, MpcSettings, MpcStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
