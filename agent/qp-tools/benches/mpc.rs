@@ -147,6 +147,21 @@ fn cached_passes(mm: &MpcModel, settings: &MpcSettings, inputs: &[MpcInput]) -> 
     (run, builds, cached.fallbacks - fallbacks)
 }
 
+/// `settings` on `inputs` with a new solver each solve (no cache), each solve timed.
+fn fresh_solvers(mm: &MpcModel, settings: &MpcSettings, inputs: &[MpcInput]) -> Run {
+    let mut run = Run::new();
+    for inp in inputs {
+        let mut m = Mpc::new(mm.clone(), settings.clone());
+        let t = Instant::now();
+        let p = m.solve(inp);
+        run.times_s.push(t.elapsed().as_secs_f64());
+        run.iterations.push(p.iterations as f64);
+        run.forces.push(p.forces[0]);
+        run.statuses.push(p.status);
+    }
+    run
+}
+
 /// The reference (d) on `inputs`: clarabel to 1e-8, a new solver each solve.
 fn reference(mm: &MpcModel, s_mpc: &MpcSettings, inputs: &[MpcInput]) -> Run {
     let tight = MpcSettings {
@@ -155,17 +170,7 @@ fn reference(mm: &MpcModel, s_mpc: &MpcSettings, inputs: &[MpcInput]) -> Run {
         max_iterations: 200,
         ..s_mpc.clone()
     };
-    let mut d = Run::new();
-    for inp in inputs {
-        let mut m = Mpc::new(mm.clone(), tight.clone());
-        let t = Instant::now();
-        let p = m.solve(inp);
-        d.times_s.push(t.elapsed().as_secs_f64());
-        d.iterations.push(p.iterations as f64);
-        d.forces.push(p.forces[0]);
-        d.statuses.push(p.status);
-    }
-    d
+    fresh_solvers(mm, &tight, inputs)
 }
 
 /// Whether `run` meets the goal against `reference`: median ≤ 1 ms, p99 ≤ 2 ms, ≤ 1 N.
@@ -288,16 +293,7 @@ fn main() {
     let (at, _, _) = cached_passes(&mm, &with_torques, inputs);
 
     // (b) the tuned formulation, a new clarabel solver each solve.
-    let mut b = Run::new();
-    for inp in inputs {
-        let mut m = Mpc::new(mm.clone(), clarabel.clone());
-        let t = Instant::now();
-        let p = m.solve(inp);
-        b.times_s.push(t.elapsed().as_secs_f64());
-        b.iterations.push(p.iterations as f64);
-        b.forces.push(p.forces[0]);
-        b.statuses.push(p.status);
-    }
+    let b = fresh_solvers(&mm, &clarabel, inputs);
 
     // (c) the naive formulation with clarabel's defaults (printing off), (c') with the tuned settings.
     let naive = |cl: &dyn Fn() -> DefaultSettings<f64>| {

@@ -169,7 +169,7 @@ impl Mpc {
     }
 
     /// Clarabel, one cached solver per contact pattern.
-    pub fn solve_clarabel(&mut self, input: &MpcInput, start: Instant) -> MpcPlan {
+    fn solve_clarabel(&mut self, input: &MpcInput, start: Instant) -> MpcPlan {
         let key = Layout::key(&input.contacts, input.stance_now);
         if !self.cache.contains_key(&key) {
             if self.cache.len() >= MAX_CACHED_PATTERNS {
