@@ -38,6 +38,12 @@ impl LegKinematics {
         self.foot_and_jacobian(leg, q).0
     }
 
+    /// Angular velocity of a calf (and its foot sphere) relative to the trunk, trunk frame, for
+    /// joint angles `q` and rates `dq`: the hip turns about x, thigh and knee about y after it.
+    pub fn calf_rate(q: [f64; 3], dq: [f64; 3]) -> Vector3<f64> {
+        Vector3::x() * dq[0] + rot_x(q[0]) * Vector3::y() * (dq[1] + dq[2])
+    }
+
     /// Hip joint, thigh joint, calf joint (knee) and foot positions of `leg` in the trunk frame.
     pub fn joint_positions(&self, leg: usize, q: [f64; 3]) -> [Vector3<f64>; 4] {
         let hip = self.hips[leg];

@@ -7,7 +7,9 @@
 //!   force in the trunk frame): p += dt v + ½dt² a, v += dt a; the feet stay where they are.
 //! - Per leg, two measurements from the encoders and the IMU's attitude and rate:
 //!   p_i − p = R fk_i(q) (the foot relative to the base), and the foot's velocity
-//!   v + R(ω × fk_i + J_i q̇) = 0 for a foot on the ground.
+//!   v + R(ω × fk_i + J_i q̇) = u_i for a foot on the ground, where u_i is the velocity of the
+//!   foot sphere's centre rolling without slipping (its calf's rate in the world × r ẑ; zero
+//!   for a point foot). Stance feet are predicted to move at u_i.
 //! - Contact confidence (trust ∈ [0, 1], from the gait phase and the foot force sensor, chosen by
 //!   the caller): a foot with trust 0 may move freely (large process noise) and its velocity
 //!   measurement is ignored; in between, the noises are scaled.
@@ -67,6 +69,8 @@ pub struct OdometryInput {
     pub feet_b: [Vector3<f64>; 4],
     /// Foot velocities relative to the trunk, trunk frame (J q̇).
     pub feet_vel_b: [Vector3<f64>; 4],
+    /// Velocity of each foot's centre in the world if it rolls on the ground without slipping.
+    pub feet_roll_w: [Vector3<f64>; 4],
     /// Contact confidence per leg, 0..=1.
     pub trust: [f64; 4],
 }
@@ -142,6 +146,12 @@ impl LegOdometry {
             self.x[i] += dt * v[i] + 0.5 * dt * dt * a[i];
             self.x[3 + i] += dt * a[i];
         }
+        for leg in 0..4 {
+            let t = input.trust[leg].clamp(0.0, 1.0);
+            for i in 0..3 {
+                self.x[6 + 3 * leg + i] += dt * t * input.feet_roll_w[leg][i];
+            }
+        }
         let mut q = Mn::zeros();
         let n = &self.noise;
         let s2 = n.accel_m_s2 * n.accel_m_s2;
@@ -177,13 +187,14 @@ impl LegOdometry {
         self.update(&hm, y, r);
     }
 
-    /// v + R(ω × fk_i + J q̇) = 0 for a foot on the ground, gated against slips.
+    /// v + R(ω × fk_i + J q̇) = u_i for a foot on the ground, gated against slips.
     fn correct_velocity(&mut self, leg: usize, input: &OdometryInput) {
         let t = input.trust[leg].clamp(0.0, 1.0);
         if t < 1e-3 {
             return;
         }
-        let z = -(input.rot * (input.omega_b.cross(&input.feet_b[leg]) + input.feet_vel_b[leg]));
+        let z = input.feet_roll_w[leg]
+            - input.rot * (input.omega_b.cross(&input.feet_b[leg]) + input.feet_vel_b[leg]);
         let mut hm = SMatrix::<f64, 3, N>::zeros();
         for i in 0..3 {
             hm[(i, 3 + i)] = 1.0;
@@ -271,6 +282,7 @@ mod tests {
                 accel_b: Vector3::new(0.0, 0.0, 9.81) + noise.vec(0.1),
                 feet_b: std::array::from_fn(|l| feet[l] - p + noise.vec(0.003)),
                 feet_vel_b: std::array::from_fn(|l| feet_vel(l) + noise.vec(0.02)),
+                feet_roll_w: [Vector3::zeros(); 4],
                 trust: [1.0; 4],
             }
         };

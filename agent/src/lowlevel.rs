@@ -69,7 +69,7 @@ pub fn clip(tau: &mut [f64; 12], limits: [f64; 3], fraction: f64) -> [bool; 12] 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::estimator::estimate;
+    use crate::estimator::estimate_at;
     use crate::kinematics::LegKinematics;
     use crate::model::BodyModel;
     use crate::test_support::upright_frame;
@@ -86,7 +86,13 @@ mod tests {
         let guard = |q1: f64, dq1: f64, angle: Option<f64>| {
             let mut frame = upright_frame(0.0, [0.0, q1, -2.7]);
             frame.leg_dq_rad_s[1] = dq1;
-            let est = estimate(&frame, &kin, &model);
+            let est = estimate_at(
+                &frame,
+                &kin,
+                &model,
+                Vector3::new(0.0, 0.0, 0.337),
+                Vector3::zeros(),
+            );
             let gains = LowLevelGains {
                 swing_thigh_guard_rad: angle,
                 ..LowLevelGains::default()

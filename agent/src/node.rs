@@ -14,9 +14,8 @@
 
 use crate::arm::{ArmModel, ArmWrench};
 use crate::cmd_vel::WindowStore;
-use crate::estimator::{estimate, Estimate};
+use crate::estimator::{Estimate, StateEstimator};
 use crate::guidance::Guidance;
-use crate::kinematics::LegKinematics;
 use crate::locomotion::{Locomotion, WalkDiag};
 use crate::model::BodyModel;
 use crate::mpc::{MpcInput, MpcPlan, MpcStatus};
@@ -127,7 +126,7 @@ pub struct Agent {
     role: Role,
     step_mode: StepMode,
     controller: Controller,
-    kin: LegKinematics,
+    estimator: StateEstimator,
     model: BodyModel,
     arm: ArmModel,
     guidance: Option<Guidance>,
@@ -170,7 +169,11 @@ impl Agent {
             role: spec.role,
             step_mode: scenario.step_mode,
             controller,
-            kin: LegKinematics::new(&scenario.robot),
+            estimator: StateEstimator::new(
+                &scenario.robot,
+                model.clone(),
+                [spec.start.x_m, spec.start.y_m],
+            ),
             model,
             arm: ArmModel::new(&scenario.arm, spec.arm_mount),
             guidance: (spec.role == Role::Follower)
@@ -258,7 +261,11 @@ impl Agent {
     /// command and (every `mpc_period_ticks` ticks) the MPC request; then whether a plan is usable
     /// (None for the stand controller). The supervisor picks the [`Drive`] from that.
     pub fn prepare(&mut self, frame: &SensorFrame) -> Prepared {
-        let est: Estimate = estimate(frame, &self.kin, &self.model);
+        let scheduled = match &self.controller {
+            Controller::Walk(l, _) => l.stance_left_s(frame.sim_time_s),
+            Controller::Stand(_) => [Some(f64::INFINITY); 4],
+        };
+        let est: Estimate = self.estimator.update(frame, scheduled);
         let wrench = self.arm_wrench(frame, &est);
         let (theta, psi) = self.arm.guidance_angles(frame.arm_q_rad, &est.rot);
         let cmd = match (&mut self.guidance, self.role) {
@@ -343,7 +350,8 @@ impl Agent {
                 sim_time_s: frame.sim_time_s,
                 controller: name.into(),
                 cmd_vel: cmd,
-                base_height_m: est.base_pos.z,
+                base_pos_m: est.base_pos.into(),
+                base_vel_m_s: est.base_vel.into(),
                 zmp_margin_m: walk_diag.as_ref().and_then(|d| d.zmp_margin_m),
                 zmp_xy_m: walk_diag.as_ref().map(|d| [d.zmp.x, d.zmp.y]),
                 arm_force_world_n: f.into(),

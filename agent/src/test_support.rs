@@ -1,6 +1,6 @@
 //! Fixtures shared by the unit tests of the library.
 
-use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
+use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame};
 use pacc_protocol::RobotId;
 
 /// A sensor frame of robot 0 at time `t` (2 ms ticks): trunk level at 0.337 m and at rest, every
@@ -12,6 +12,7 @@ pub fn upright_frame(t: f64, q: [f64; 3]) -> SensorFrame {
         sim_time_s: t,
         leg_q_rad: std::array::from_fn(|i| q[i % 3]),
         leg_dq_rad_s: [0.0; 12],
+        leg_tau_nm: [0.0; 12],
         arm_q_rad: [0.0; 3],
         arm_dq_rad_s: [0.0; 3],
         imu: Imu {
@@ -22,9 +23,5 @@ pub fn upright_frame(t: f64, q: [f64; 3]) -> SensorFrame {
         foot_contact: [true; 4],
         foot_force_n: [60.0; 4],
         foot_force_b_n: [[0.0, 0.0, 60.0]; 4],
-        ground_truth: GroundTruthBase {
-            pos_m: [0.0, 0.0, 0.337],
-            lin_vel_m_s: [0.0; 3],
-        },
     }
 }

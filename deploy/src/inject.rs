@@ -17,7 +17,7 @@ use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{
     AgentReport, GroundTruth, PayloadTruth, SimReport, Telemetry,
 };
-use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
+use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::StepMode;
 use pacc_protocol::{encode, RobotId, WorldName, MAX_MESSAGE_BYTES};
 use pacc_runtime::net::zenoh_error;
@@ -69,6 +69,7 @@ fn frame(robot: RobotId) -> SensorFrame {
         sim_time_s: 0.0,
         leg_q_rad: [0.0; 12],
         leg_dq_rad_s: [0.0; 12],
+        leg_tau_nm: [0.0; 12],
         arm_q_rad: [0.0; 3],
         arm_dq_rad_s: [0.0; 3],
         imu: Imu {
@@ -79,10 +80,6 @@ fn frame(robot: RobotId) -> SensorFrame {
         foot_contact: [true; 4],
         foot_force_n: [0.0; 4],
         foot_force_b_n: [[0.0; 3]; 4],
-        ground_truth: GroundTruthBase {
-            pos_m: [0.0; 3],
-            lin_vel_m_s: [0.0; 3],
-        },
     }
 }
 
@@ -149,7 +146,8 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         sim_time_s: 0.0,
         controller: "stand".into(),
         cmd_vel: [0.0; 3],
-        base_height_m: 0.35,
+        base_pos_m: [0.0, 0.0, 0.35],
+        base_vel_m_s: [0.0; 3],
         zmp_margin_m: None,
         zmp_xy_m: None,
         arm_force_world_n: [0.0; 3],

@@ -9,8 +9,10 @@
 //! - [`launcher`]: `pacc run`: starts the sim-server, one agent per robot and the leader as
 //!   separate OS processes, records their reports and writes `metrics.json`.
 //! - [`analysis`]: force mean and dominant period (the pendulum check).
-//! - [`recorder`]: per-robot CSV time series (telemetry, ground truth).
-//! - [`plots`]: PNG plots laid out like the paper's Fig. 5.
+//! - [`recorder`]: per-robot CSV time series (telemetry with the truth of its tick, ground
+//!   truth); [`truth_join`] pairs the telemetry with the truth as they arrive.
+//! - [`estimation`]: the agents' state estimates against the truth (errors, drift).
+//! - [`plots`]: PNG plots laid out like the paper's Fig. 5, and the estimate against the truth.
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`pendulum`]: the spring- and tension-aware pendulum check of a rigid bar.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
@@ -23,6 +25,7 @@
 
 pub mod analysis;
 pub mod cli;
+pub mod estimation;
 pub mod inject;
 pub mod launcher;
 pub mod metrics;
@@ -31,3 +34,4 @@ pub mod plots;
 pub mod recorder;
 pub mod router;
 pub mod sweep;
+pub mod truth_join;

@@ -1,6 +1,7 @@
 //! The `metrics.json` document of a run, assembled by the launcher's recorder from the
 //! sim-server's report (ground truth) and each agent's report.
 
+use crate::estimation::{EstimatorMetrics, Pair};
 use crate::pendulum::PendulumCheck;
 use pacc_protocol::messages::report::{AgentReport, PayloadStats, SimReport, Telemetry};
 use pacc_protocol::scenario::{Role, Scenario, StepMode};
@@ -84,6 +85,9 @@ pub struct RobotMetrics {
     /// Carrying a rigid bar: the pendulum check (predicted, paper's and measured periods, the
     /// gait's half cycle; [`crate::pendulum`]).
     pub pendulum: Option<PendulumCheck>,
+    /// How well the agent's state estimate tracked the truth, from the telemetry and
+    /// ground-truth pairs of the same tick ([`crate::estimation`]; None: no pairs).
+    pub estimator: Option<EstimatorMetrics>,
     /// Final generalized position: base xyz, quaternion wxyz, 12 leg joints, 3 arm joints.
     pub final_qpos: Vec<f64>,
 }
@@ -185,6 +189,7 @@ impl Metrics {
                     plan_wait_ms_total: a.map(|a| a.plan_wait_ms_total),
                     plan_wait_ms_max: a.and_then(|a| a.plan_wait_ms_max),
                     pendulum: None,
+                    estimator: None,
                     final_qpos: r.final_qpos.clone(),
                 }
             })
@@ -234,5 +239,95 @@ impl Metrics {
                 r.pendulum = Some(c);
             }
         }
+    }
+
+    /// Adds each robot's estimator errors from its estimate/truth pairs
+    /// ([`crate::estimation::pairs_by_robot`]).
+    pub fn add_estimator_analysis(&mut self, pairs: &BTreeMap<u16, Vec<Pair>>) {
+        for r in &mut self.robots {
+            r.estimator = pairs
+                .get(&r.id)
+                .and_then(|p| crate::estimation::estimator_metrics(p));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimation::pairs_by_robot;
+    use pacc_protocol::messages::report::{GroundTruth, RobotStats};
+    use pacc_protocol::RobotId;
+
+    fn robot(id: u16) -> RobotStats {
+        RobotStats {
+            robot: RobotId(id),
+            role: Role::Follower,
+            fall: None,
+            distance_m: 1.0,
+            min_base_height_m: 0.3,
+            mean_base_height_m: 0.31,
+            max_abs_roll_rad: 0.0,
+            max_abs_pitch_rad: 0.0,
+            yaw_change_rad: 0.0,
+            lateral_drift_m: 0.0,
+            mean_vx_m_s: 0.1,
+            missed_ticks: 0,
+            bad_messages: 0,
+            damped_ticks: 0,
+            round_trip_us_median: None,
+            round_trip_us_p99: None,
+            final_qpos: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn estimator_metrics_go_to_the_robots_with_pairs_and_into_the_json() {
+        let sim = SimReport {
+            scenario: "t".into(),
+            completed: true,
+            stop_reason: None,
+            sim_time_s: 1.0,
+            wall_time_s: 1.0,
+            step_mode: StepMode::Lockstep,
+            ticks: 500,
+            physics_steps: 1000,
+            bad_messages_unattributed: 0,
+            robots: vec![robot(0), robot(2)],
+            payload: None,
+            circuit_completed: None,
+        };
+        let mut m = Metrics::assemble("w", &sim, &[], Vec::new(), None);
+        // Robot 2's estimate is 0.05 m high and 0.1 m/s fast at both ticks; it walked 1 m.
+        let mut rows = BTreeMap::new();
+        let mut truth = BTreeMap::new();
+        for (tick, x) in [(10, 0.0), (20, 1.0)] {
+            let mut t = crate::recorder::tests::telemetry(tick);
+            t.base_pos_m = [x, 0.0, 0.35];
+            t.base_vel_m_s = [0.6, 0.0, 0.0];
+            t.yaw_rad = 0.0;
+            rows.entry(2).or_insert_with(Vec::new).push(t);
+            truth.entry(2).or_insert_with(Vec::new).push(GroundTruth {
+                robot: RobotId(2),
+                tick,
+                sim_time_s: tick as f64 * 0.002,
+                base_pos_m: [x, 0.0, 0.3],
+                base_rpy_rad: [0.0; 3],
+                base_lin_vel_m_s: [0.5, 0.0, 0.0],
+                hook_force_world_n: None,
+            });
+        }
+        m.add_estimator_analysis(&pairs_by_robot(&rows, &truth));
+        assert_eq!(m.robots[0].estimator, None);
+        let e = m.robots[1].estimator.as_ref().unwrap();
+        assert_eq!(e.samples, 2);
+        assert!((e.velocity_rmse_m_s - 0.1).abs() < 1e-12);
+        assert!((e.height_error_max_m - 0.05).abs() < 1e-12);
+        assert!((e.distance_walked_m - 1.0).abs() < 1e-12);
+        assert_eq!(e.xy_drift_m, 0.0);
+        assert_eq!(e.xy_drift_per_m, Some(0.0));
+        let json = serde_json::to_value(&m).unwrap();
+        assert!(json["robots"][0]["estimator"].is_null());
+        assert_eq!(json["robots"][1]["estimator"]["samples"], 2);
     }
 }

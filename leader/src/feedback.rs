@@ -2,7 +2,8 @@
 //!
 //! Time is cut into blocks of `block` control ticks. The command of block k (ticks
 //! `[kB, (k+1)B)`) is computed once, by the [`WaypointFollower`], from the leader robot's pose
-//! reported at tick `kB − B` (its agent's telemetry; rounded down to a telemetry tick). That
+//! at tick `kB − B` (the sim-server's ground truth, what an operator watching the robot sees;
+//! rounded down to a ground-truth tick). That
 //! pose exists one block before the window is needed, so an agent in lockstep (which answers
 //! tick k only once a window covers it) never waits long, and whatever the delivery timing the
 //! same poses give the same windows: a seeded run stays reproducible.

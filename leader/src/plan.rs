@@ -6,6 +6,7 @@ use crate::script::Script;
 use anyhow::{Context, Result};
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::report::GROUND_TRUTH_EVERY_TICKS;
 use pacc_protocol::scenario::{LeaderKind, Pose2, Scenario};
 use pacc_protocol::RobotId;
 
@@ -19,7 +20,8 @@ pub struct Route {
     pub targets: Vec<String>,
     /// The pose the plan starts from (the first leader robot's start; the human's origin).
     pub start: Pose2,
-    /// The first leader robot's telemetry, when its waypoints are followed closed loop on it.
+    /// The first leader robot's ground truth, when its waypoints are followed closed loop on it:
+    /// the operator watches the robot, as a human steering by eye would (no agent reads it).
     pub pose_key: Option<String>,
 }
 
@@ -38,8 +40,8 @@ impl Route {
                     .iter()
                     .map(|id| keys.robot(RobotId(*id), RobotChannel::CmdVel))
                     .collect();
-                let pose_key = Plan::closes_the_loop(scenario)
-                    .then(|| keys.robot(RobotId(first), RobotChannel::Telemetry));
+                let pose_key =
+                    Plan::closes_the_loop(scenario).then(|| keys.ground_truth(RobotId(first)));
                 Ok(Self {
                     targets,
                     start,
@@ -60,7 +62,7 @@ impl Route {
 pub enum Plan {
     /// Segments, or the human's waypoints: a function of the tick.
     Script(Script),
-    /// A robot leader's waypoints, closed loop on its telemetry.
+    /// A robot leader's waypoints, closed loop on its true pose.
     Feedback(FeedbackPlan),
 }
 
@@ -79,7 +81,7 @@ impl Plan {
                 spec,
                 start,
                 scenario.control_dt_s,
-                scenario.controller.telemetry_every_ticks,
+                GROUND_TRUTH_EVERY_TICKS,
             ))
         } else {
             Plan::Script(Script::new(spec, start, scenario.control_dt_s))

@@ -1,6 +1,6 @@
 //! The leader's loop: on every clock tick (and at least every 50 ms) publish the windows that
 //! cover the next ticks; follow the sim-server's clock through restarts; close a waypoint loop
-//! on the leader robot's telemetry; stop when the run is finished. The bus (Zenoh in the
+//! on the leader robot's true pose (the operator's eyes, not the robot's estimate); stop when the run is finished. The bus (Zenoh in the
 //! binary) is behind [`Bus`], so that the loop is tested without a network.
 
 use crate::plan::{Plan, Route, LOOKAHEAD_TICKS};
@@ -9,7 +9,7 @@ use anyhow::Result;
 use pacc_protocol::decode;
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::leader::VelocityWindow;
-use pacc_protocol::messages::report::Telemetry;
+use pacc_protocol::messages::report::GroundTruth;
 use pacc_protocol::scenario::{Pose2, Scenario};
 use pacc_runtime::process::{BadMessages, Shutdown};
 use std::time::Duration;
@@ -40,17 +40,24 @@ pub fn clock_event(key: &str, bytes: &[u8]) -> Event {
     }
 }
 
-/// The event of a telemetry sample of the leader robot on `key`: its pose, if finite.
+/// The event of a ground-truth sample of the leader robot on `key`: its pose, if finite.
 pub fn pose_event(key: &str, bytes: &[u8]) -> Event {
-    match decode::<Telemetry>(bytes) {
-        Ok(t) if t.com_xy_m.iter().chain([&t.yaw_rad]).all(|v| v.is_finite()) => Event::Pose(
-            t.tick,
-            Pose2 {
-                x_m: t.com_xy_m[0],
-                y_m: t.com_xy_m[1],
-                yaw_rad: t.yaw_rad,
-            },
-        ),
+    match decode::<GroundTruth>(bytes) {
+        Ok(g)
+            if g.base_pos_m
+                .iter()
+                .chain(&g.base_rpy_rad)
+                .all(|v| v.is_finite()) =>
+        {
+            Event::Pose(
+                g.tick,
+                Pose2 {
+                    x_m: g.base_pos_m[0],
+                    y_m: g.base_pos_m[1],
+                    yaw_rad: g.base_rpy_rad[2],
+                },
+            )
+        }
         Ok(_) => Event::Bad(key.to_string(), "non-finite pose".into()),
         Err(e) => Event::Bad(key.to_string(), e.to_string()),
     }

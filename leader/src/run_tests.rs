@@ -191,53 +191,29 @@ fn waypoint_walk() -> Scenario {
     s
 }
 
-fn telemetry(tick: u64, x: f64, y: f64, yaw: f64) -> Telemetry {
-    Telemetry {
+fn truth(tick: u64, x: f64, y: f64, yaw: f64) -> GroundTruth {
+    GroundTruth {
         robot: RobotId(0),
         tick,
         sim_time_s: tick as f64 * 0.002,
-        controller: "walk".into(),
-        cmd_vel: [0.0; 3],
-        base_height_m: 0.4,
-        zmp_margin_m: None,
-        zmp_xy_m: None,
-        arm_force_world_n: [0.0; 3],
-        arm_moment_world_nm: [0.0; 3],
-        arm_force_longitudinal_n: 0.0,
-        arm_moment_sagittal_nm: 0.0,
-        guidance_theta_psi_rad: [0.0; 2],
-        mpc_status: "solved".into(),
-        stance: [true; 4],
-        foot_contact: [true; 4],
-        late_feet: [false; 4],
-        normal_force_n: None,
-        mpc_zmp_slack_m: None,
-        clipped_joints: 0,
-        feet_m: [[0.0; 3]; 4],
-        com_xy_m: [x, y],
-        yaw_rad: yaw,
-        foot_force_w_n: [[0.0; 3]; 4],
-        swing_target_m: None,
-        joint_q_rad: [[0.0; 3]; 4],
-        joint_dq_rad_s: [[0.0; 3]; 4],
-        joint_tau_nm: [[0.0; 3]; 4],
+        base_pos_m: [x, y, 0.4],
+        base_rpy_rad: [0.0, 0.0, yaw],
+        base_lin_vel_m_s: [0.0; 3],
+        hook_force_world_n: None,
     }
 }
 
 #[test]
-fn the_waypoint_loop_is_closed_on_the_leader_robots_telemetry() {
+fn the_waypoint_loop_is_closed_on_the_leader_robots_true_pose() {
     let s = waypoint_walk();
     let route = Route::of(&s, &keys()).unwrap();
     let key = route
         .pose_key
         .clone()
         .expect("a closed loop listens to the leader's pose");
-    assert_eq!(
-        key,
-        keys().robot(RobotId(0), pacc_protocol::keys::RobotChannel::Telemetry)
-    );
+    assert_eq!(key, keys().ground_truth(RobotId(0)));
     // The robot reports it has turned away to face +x: the waypoint is now to its left.
-    let pose = encode(&telemetry(0, 0.0, 0.0, 0.0));
+    let pose = encode(&truth(0, 0.0, 0.0, 0.0));
     let mut bus = FakeBus::new(vec![vec![pose_event(&key, &pose), running(0)]]);
     let summary = lead(&s, false, &mut bus);
     let w = bus.round(1);
@@ -259,20 +235,20 @@ fn the_waypoint_loop_is_closed_on_the_leader_robots_telemetry() {
 }
 
 #[test]
-fn a_script_leader_does_not_listen_to_telemetry() {
+fn a_script_leader_does_not_listen_to_a_pose() {
     assert_eq!(Route::of(&walk(), &keys()).unwrap().pose_key, None);
 }
 
 #[test]
-fn malformed_or_non_finite_telemetry_is_counted_and_ignored() {
+fn malformed_or_non_finite_poses_are_counted_and_ignored() {
     let s = waypoint_walk();
-    let key = "pacc/w/robot/0/telemetry";
-    let garbage = pose_event(key, b"\x01\x00not telemetry");
+    let key = "pacc/w/diag/robot/0/ground_truth";
+    let garbage = pose_event(key, b"\x01\x00not a pose");
     assert!(
         matches!(&garbage, Event::Bad(k, _) if k == key),
         "{garbage:?}"
     );
-    let nan = pose_event(key, &encode(&telemetry(0, f64::NAN, 0.0, 0.0)));
+    let nan = pose_event(key, &encode(&truth(0, f64::NAN, 0.0, 0.0)));
     assert_eq!(nan, Event::Bad(key.into(), "non-finite pose".into()));
     let bad_clock = clock_event("pacc/w/clock", b"");
     assert!(matches!(bad_clock, Event::Bad(..)));

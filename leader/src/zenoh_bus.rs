@@ -1,4 +1,4 @@
-//! The leader's [`Bus`] on Zenoh: the clock, the leader robot's telemetry when it closes a
+//! The leader's [`Bus`] on Zenoh: the clock, the leader robot's ground truth when it closes a
 //! waypoint loop, the terminal's keys in teleop, and one publisher per target.
 
 use crate::plan::Route;

@@ -5,11 +5,11 @@
 //! | `pacc/<world>/robot/<id>/sensors` | sim → agent `id` | [`SimToAgent`](crate::messages::sim_to_agent::SimToAgent) |
 //! | `pacc/<world>/robot/<id>/command` | agent `id` → sim | [`JointCommand`](crate::messages::agent_to_sim::JointCommand) |
 //! | `pacc/<world>/robot/<id>/cmd_vel` | leader → agent `id` | [`VelocityWindow`](crate::messages::leader::VelocityWindow) |
-//! | `pacc/<world>/robot/<id>/telemetry` | agent `id` → recorder; the leader robot's → leader (waypoint loop) | [`Telemetry`](crate::messages::report::Telemetry) |
+//! | `pacc/<world>/robot/<id>/telemetry` | agent `id` → recorder | [`Telemetry`](crate::messages::report::Telemetry) |
 //! | `pacc/<world>/robot/<id>/report` | agent `id` → recorder | [`AgentReport`](crate::messages::report::AgentReport) |
 //! | `pacc/<world>/human/cmd_vel` | leader → sim | [`VelocityWindow`](crate::messages::leader::VelocityWindow) |
 //! | `pacc/<world>/clock` | sim → leader, recorder | [`Clock`](crate::messages::clock::Clock) |
-//! | `pacc/<world>/diag/robot/<id>/ground_truth` | sim → recorder | [`GroundTruth`](crate::messages::report::GroundTruth) |
+//! | `pacc/<world>/diag/robot/<id>/ground_truth` | sim → recorder; the leader robot's → leader (waypoint loop, the operator's eyes) | [`GroundTruth`](crate::messages::report::GroundTruth) |
 //! | `pacc/<world>/diag/payload` | sim → recorder | [`PayloadTruth`](crate::messages::report::PayloadTruth) |
 //! | `pacc/<world>/diag/report` | sim → recorder | [`SimReport`](crate::messages::report::SimReport) |
 //! | `pacc/<world>/alive/sim` | liveliness token of the sim-server | — |
@@ -111,7 +111,8 @@ impl Keys {
         format!("{}/clock", self.prefix())
     }
 
-    /// `pacc/<world>/diag/robot/<id>/ground_truth`: simulator ground truth, read by no controller.
+    /// `pacc/<world>/diag/robot/<id>/ground_truth`: simulator ground truth, read by no agent (the
+    /// recorder; the leader steering by the leader robot's true pose).
     pub fn ground_truth(&self, id: RobotId) -> String {
         format!("{}/diag/robot/{id}/ground_truth", self.prefix())
     }

@@ -34,7 +34,7 @@ use pacc_protocol::messages::report::{
     AgentReport, FallPoint, GroundTruth, PayloadStats, PayloadTruth, RobotStats, SimReport,
     Telemetry,
 };
-use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame, SimToAgent};
+use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::{Role, StepMode};
 use pacc_protocol::{decode, encode, DecodeError, RobotId, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
 use serde::{de::DeserializeOwned, Serialize};
@@ -58,6 +58,7 @@ fn full_frame() -> SensorFrame {
         sim_time_s: 2469.134,
         leg_q_rad: leg_q,
         leg_dq_rad_s: leg_dq,
+        leg_tau_nm: std::array::from_fn(|i| -7.0 + i as f64 * 1.25),
         arm_q_rad: [0.11, -0.22, 0.33],
         arm_dq_rad_s: [-0.04, 0.05, -0.06],
         imu: Imu {
@@ -73,10 +74,6 @@ fn full_frame() -> SensorFrame {
             [0.125, -0.05, 0.25],
             [7.75, -2.5, 58.75],
         ],
-        ground_truth: GroundTruthBase {
-            pos_m: [1.25, -0.5, 0.337],
-            lin_vel_m_s: [0.2, -0.01, 0.003],
-        },
     }
 }
 
@@ -126,7 +123,8 @@ fn telemetry() -> Telemetry {
         sim_time_s: 1.98,
         controller: "stand — ü".into(),
         cmd_vel: [0.2, 0.0, -0.1],
-        base_height_m: 0.337,
+        base_pos_m: [1.25, -0.5, 0.337],
+        base_vel_m_s: [0.2, -0.01, 0.003],
         zmp_margin_m: Some(0.031),
         zmp_xy_m: Some([0.5, -0.01]),
         arm_force_world_n: [-12.0, 1.5, -34.0],
@@ -618,14 +616,14 @@ fn non_finite_values_survive_the_wire_bit_for_bit() {
 #[test]
 fn envelope_is_a_little_endian_u16_version() {
     assert_eq!(
-        PROTOCOL_VERSION, 10,
+        PROTOCOL_VERSION, 11,
         "a version bump must update protocol/README.md"
     );
     assert_eq!(
         MAX_MESSAGE_BYTES, 65536,
         "a new limit must update protocol/README.md"
     );
-    assert_eq!(&encode(&agent_report())[..2], &[0x0a, 0x00]);
+    assert_eq!(&encode(&agent_report())[..2], &[0x0b, 0x00]);
 }
 
 #[test]
@@ -637,7 +635,7 @@ fn joint_command_layout() {
         tau_nm: vec![],
     };
     // version 9 = 09 00 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
-    assert_eq!(encode(&damp), [0x0a, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
+    assert_eq!(encode(&damp), [0x0b, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
 
     let torque = JointCommand {
         robot: RobotId(200),
@@ -645,7 +643,7 @@ fn joint_command_layout() {
         mode: CommandMode::Torque,
         tau_nm: vec![1.0; 12],
     };
-    let mut expected = vec![0x0a, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
+    let mut expected = vec![0x0b, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
     for _ in 0..12 {
         expected.extend_from_slice(&1.0f64.to_le_bytes()); // 00 00 00 00 00 00 f0 3f
     }
@@ -661,7 +659,7 @@ fn velocity_window_layout() {
         vy_m_s: -2.0,
         yaw_rate_rad_s: 0.0,
     };
-    let mut expected = vec![0x0a, 0x00, 0x7f, 0x80, 0x01];
+    let mut expected = vec![0x0b, 0x00, 0x7f, 0x80, 0x01];
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xe0, 0x3f]);
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0x00, 0xc0]);
     expected.extend_from_slice(&[0; 8]);
@@ -674,13 +672,13 @@ fn sim_to_agent_layout() {
     let s = SimToAgent::Shutdown {
         reason: "ok".into(),
     };
-    assert_eq!(encode(&s), [0x0a, 0x00, 0x01, 0x02, b'o', b'k']);
+    assert_eq!(encode(&s), [0x0b, 0x00, 0x01, 0x02, b'o', b'k']);
 
     // Sensors: variant 0, then the frame's fields in order; fixed-size arrays carry no length,
     // bools are one byte each.
     let f = full_frame();
     let bytes = encode(&SimToAgent::Sensors(f.clone()));
-    let mut expected = vec![0x0a, 0x00, 0x00];
+    let mut expected = vec![0x0b, 0x00, 0x00];
     expected.extend_from_slice(&[0xac, 0x02]); // robot 300
     expected.extend_from_slice(&[0x87, 0xad, 0x4b]); // tick 1_234_567
     let mut push = |v: &[f64]| {
@@ -690,6 +688,7 @@ fn sim_to_agent_layout() {
     push(&[f.sim_time_s]);
     push(&f.leg_q_rad);
     push(&f.leg_dq_rad_s);
+    push(&f.leg_tau_nm);
     push(&f.arm_q_rad);
     push(&f.arm_dq_rad_s);
     push(&f.imu.quat_wxyz);
@@ -702,8 +701,6 @@ fn sim_to_agent_layout() {
     };
     push(&f.foot_force_n);
     push(f.foot_force_b_n.as_flattened());
-    push(&f.ground_truth.pos_m);
-    push(&f.ground_truth.lin_vel_m_s);
     assert_eq!(bytes, expected);
 }
 
@@ -717,7 +714,7 @@ fn clock_and_report_layout() {
         state: RunState::Running,
         total_ticks: 2,
     };
-    let mut expected = vec![0x0a, 0x00, 0x01];
+    let mut expected = vec![0x0b, 0x00, 0x01];
     expected.extend_from_slice(&[0; 16]);
     expected.extend_from_slice(&[0x01, 0x01, 0x02]);
     assert_eq!(encode(&c), expected);
@@ -737,7 +734,7 @@ fn clock_and_report_layout() {
         payload: None,
         circuit_completed: None,
     };
-    let mut expected = vec![0x0a, 0x00, 0x01, b's', 0x01, 0x00];
+    let mut expected = vec![0x0b, 0x00, 0x01, b's', 0x01, 0x00];
     expected.extend_from_slice(&[0; 16]);
     // step mode, ticks, physics steps, unattributed, robots length, payload None, circuit None
     expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00]);
@@ -798,12 +795,12 @@ fn wrong_version_is_refused() {
                     kind.name
                 );
             }
-            // Big-endian 10 is version 2560, not 10.
+            // Big-endian 11 is version 2816, not 11.
             let mut bytes = valid.clone();
             bytes[..2].copy_from_slice(&PROTOCOL_VERSION.to_be_bytes());
             assert_eq!(
                 decode_no_panic(&kind, &bytes, "a big-endian header"),
-                Err(DecodeError::WrongVersion { got: 2560 })
+                Err(DecodeError::WrongVersion { got: 2816 })
             );
             // A wrong version alone, with no body, is still a wrong version.
             assert_eq!(
@@ -933,7 +930,7 @@ fn a_message_decoded_as_another_type_is_refused() {
     ));
 
     let mut frame = encode(&SimToAgent::Sensors(full_frame()));
-    let contact_at = 2 + 1 + 2 + 3 + 8 * (1 + 12 + 12 + 3 + 3 + 4 + 3 + 3);
+    let contact_at = 2 + 1 + 2 + 3 + 8 * (1 + 12 + 12 + 12 + 3 + 3 + 4 + 3 + 3);
     assert_eq!(&frame[contact_at..contact_at + 4], &[1, 0, 0, 1]);
     frame[contact_at + 1] = 2;
     assert!(matches!(
@@ -964,11 +961,11 @@ fn a_message_decoded_as_another_type_is_refused() {
 #[test]
 fn huge_declared_lengths_do_not_allocate_or_panic() {
     // A Vec<f64> or String that claims u64::MAX / usize::MAX elements is refused quickly.
-    let mut cmd = vec![0x0a, 0x00, 0x00, 0x00, 0x00];
+    let mut cmd = vec![0x0b, 0x00, 0x00, 0x00, 0x00];
     cmd.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01]);
     cmd.extend_from_slice(&[0; 16]);
     assert!(decode::<JointCommand>(&cmd).is_err());
-    let mut s = vec![0x0a, 0x00, 0x01];
+    let mut s = vec![0x0b, 0x00, 0x01];
     s.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
     s.extend_from_slice(b"abc");
     assert_eq!(decode::<SimToAgent>(&s), Err(DecodeError::Truncated));
@@ -1152,6 +1149,7 @@ fn f64_slots(f: &mut SensorFrame) -> Vec<&mut f64> {
     let mut v: Vec<&mut f64> = vec![&mut f.sim_time_s];
     v.extend(f.leg_q_rad.iter_mut());
     v.extend(f.leg_dq_rad_s.iter_mut());
+    v.extend(f.leg_tau_nm.iter_mut());
     v.extend(f.arm_q_rad.iter_mut());
     v.extend(f.arm_dq_rad_s.iter_mut());
     v.extend(f.imu.quat_wxyz.iter_mut());
@@ -1159,8 +1157,6 @@ fn f64_slots(f: &mut SensorFrame) -> Vec<&mut f64> {
     v.extend(f.imu.accel_m_s2.iter_mut());
     v.extend(f.foot_force_n.iter_mut());
     v.extend(f.foot_force_b_n.as_flattened_mut().iter_mut());
-    v.extend(f.ground_truth.pos_m.iter_mut());
-    v.extend(f.ground_truth.lin_vel_m_s.iter_mut());
     v
 }
 
@@ -1170,7 +1166,7 @@ fn f64_slots_cover_the_whole_frame() {
     // grows and this fails until f64_slots (and so the NaN test below) covers it.
     let mut f = full_frame();
     let n = f64_slots(&mut f).len();
-    assert_eq!(n, 63);
+    assert_eq!(n, 69);
     let encoded = encode(&SimToAgent::Sensors(f));
     // header + variant + robot 300 (2 bytes) + tick (3 bytes) + floats + 4 contact bools
     assert_eq!(encoded.len(), 2 + 1 + 2 + 3 + 8 * n + 4);

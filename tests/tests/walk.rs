@@ -7,6 +7,10 @@
 //! within 20 % of 3 rad; it trots at 0.4 m/s for 10 s without falling; two robots side by side
 //! each walk under their own agent; a walking lockstep run is reproducible.
 //!
+//! The agents see only their robots' sensors, with the default noise: the 20 s crawl also
+//! checks the state estimate against the simulator's truth (velocity RMSE ≤ 0.03 m/s, xy drift
+//! ≤ 5 % of the distance walked, RMS height error ≤ 1 cm).
+//!
 //! The runs are serialized (one lock) so that they do not compete for the two cores.
 
 use pacc_tests::{num as f, robots, run_shipped};
@@ -42,6 +46,12 @@ fn crawl_at_0_2_m_s_for_20_s() {
         "ZMP inside on {}",
         f(r, "zmp_inside_fraction")
     );
+    let e = &r["estimator"];
+    assert!(f(e, "samples") > 1000.0, "{e}");
+    assert!(f(e, "velocity_rmse_m_s") <= 0.03, "{e}");
+    assert!(f(e, "distance_walked_m") >= 3.4, "{e}");
+    assert!(f(e, "xy_drift_per_m") <= 0.05, "{e}");
+    assert!(f(e, "height_error_rms_m") <= 0.01, "{e}");
 }
 
 #[test]

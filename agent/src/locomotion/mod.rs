@@ -177,6 +177,18 @@ impl Locomotion {
         self.clock.gait()
     }
 
+    /// Per leg at real time `t`, by the phase of the last tick: how long the gait keeps it on
+    /// the ground (None: in swing; a foot searching for the ground counts as on it until its
+    /// schedule lifts it again). The state estimator's contact schedule.
+    pub fn stance_left_s(&self, t: f64) -> [Option<f64>; 4] {
+        let late = self.clock.late(t);
+        std::array::from_fn(|l| match self.clock.phase(l) {
+            LegPhase::Stance { remaining_s } => Some(remaining_s),
+            LegPhase::Swing { .. } if late[l].is_some() => Some(self.gait().stance_s()),
+            LegPhase::Swing { .. } => None,
+        })
+    }
+
     fn ground_z(&self, est: &Estimate, stance: &[bool; 4]) -> f64 {
         let (mut s, mut n) = (0.0, 0.0);
         for (foot, _) in est.feet_w.iter().zip(stance).filter(|(_, st)| **st) {

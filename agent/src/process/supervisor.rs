@@ -226,7 +226,6 @@ impl Supervisor {
             tracing::warn!(
                 tick = frame.tick,
                 off_home_rad = off,
-                height_m = frame.ground_truth.pos_m[2],
                 "not standing: rising again"
             );
             self.state = State::Rise {
@@ -240,7 +239,6 @@ impl Supervisor {
                 tick = frame.tick,
                 stood_s = t,
                 standing = stood_up(frame, &home),
-                height_m = frame.ground_truth.pos_m[2],
                 "stood up: walking again"
             );
             self.retired.absorb(up.stand().stats());

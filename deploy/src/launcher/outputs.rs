@@ -1,5 +1,5 @@
 //! A run's outputs after the children have stopped: `metrics.json`, the Fig. 5 plot of a walk,
-//! and the snapshot strip.
+//! the state estimate against the truth, and the snapshot strip.
 
 use super::supervisor::Verdict;
 use crate::metrics::Metrics;
@@ -21,7 +21,7 @@ pub struct Outputs<'a> {
 
 impl Outputs<'_> {
     /// Assembles the metrics of the run (from the supervisor's verdict and the recorded
-    /// series), writes the plot, the snapshots and `metrics.json`.
+    /// series), writes the plots, the snapshots and `metrics.json`.
     pub fn write(
         &self,
         world: &str,
@@ -44,21 +44,29 @@ impl Outputs<'_> {
             &recorder.rows,
             scenario.leader.start_delay_s + 2.0,
         );
+        // The agents' estimates against the truth of the same ticks.
+        let pairs = crate::estimation::pairs_by_robot(&recorder.rows, &recorder.truth_rows);
+        metrics.add_estimator_analysis(&pairs);
+        let roles = scenario
+            .robots
+            .iter()
+            .map(|r| (r.id, format!("{:?}", r.role).to_lowercase()))
+            .collect();
         if recorder
             .rows
             .values()
             .any(|r| r.iter().any(|t| t.controller == "walk"))
         {
-            let roles = scenario
-                .robots
-                .iter()
-                .map(|r| (r.id, format!("{:?}", r.role).to_lowercase()))
-                .collect();
             let margin = scenario.controller.walk.mpc.zmp_margin_m;
             if let Err(e) =
                 crate::plots::fig5(&self.out.join("fig5.png"), &recorder.rows, &roles, margin)
             {
                 tracing::warn!("plot not written: {e:#}");
+            }
+        }
+        if !pairs.is_empty() {
+            if let Err(e) = crate::plots::estimate(&self.out.join("estimate.png"), &pairs, &roles) {
+                tracing::warn!("estimate plot not written: {e:#}");
             }
         }
         render_snapshots(

@@ -19,8 +19,10 @@ pub struct Telemetry {
     pub controller: String,
     /// The velocity command being tracked (vx, vy, yaw rate).
     pub cmd_vel: [f64; 3],
-    /// Estimated base height.
-    pub base_height_m: f64,
+    /// Estimated trunk origin in the world (the agent's state estimate).
+    pub base_pos_m: [f64; 3],
+    /// Estimated trunk linear velocity in the world.
+    pub base_vel_m_s: [f64; 3],
     /// ZMP margin inside the stance polygon (None when standing or with < 3 stance feet).
     pub zmp_margin_m: Option<f64>,
     /// ZMP (x, y) in the world (walking only).
@@ -113,6 +115,9 @@ pub struct AgentReport {
     /// The longest of those waits (None: none).
     pub plan_wait_ms_max: Option<f64>,
 }
+
+/// [`GroundTruth`] is published every this many control ticks (its ticks are multiples of it).
+pub const GROUND_TRUTH_EVERY_TICKS: u64 = 10;
 
 /// Simulator ground truth of one robot (published every few ticks, for recording).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

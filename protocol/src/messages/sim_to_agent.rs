@@ -29,17 +29,8 @@ pub struct Imu {
     pub accel_m_s2: [f64; 3],
 }
 
-/// Base state read from the simulator, standing in for a state estimator. A hardware driver
-/// fills it from its own estimator (or motion capture) and says so.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct GroundTruthBase {
-    /// Trunk origin in the world frame.
-    pub pos_m: [f64; 3],
-    /// Trunk linear velocity in the world frame.
-    pub lin_vel_m_s: [f64; 3],
-}
-
-/// One control tick's readings of one robot, taken after the physics of tick `tick - 1`.
+/// One control tick's readings of one robot, taken after the physics of tick `tick - 1`: what
+/// the robot's own sensors give (no position, no linear velocity: the agent estimates them).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SensorFrame {
     /// The robot these readings belong to.
@@ -52,6 +43,8 @@ pub struct SensorFrame {
     pub leg_q_rad: [f64; N_LEG_JOINTS],
     /// Leg joint velocities, same order.
     pub leg_dq_rad_s: [f64; N_LEG_JOINTS],
+    /// Leg joint torques (from the motor currents), same order.
+    pub leg_tau_nm: [f64; N_LEG_JOINTS],
     /// PACC arm encoders: joint 1 (yaw), joint 2 (pitch), joint 3 (pitch).
     pub arm_q_rad: [f64; N_ARM_JOINTS],
     /// PACC arm joint velocities (differentiated encoders).
@@ -67,8 +60,6 @@ pub struct SensorFrame {
     /// (the force of an edge leans away from it); on hardware without foot sensors it is
     /// estimated from the leg's joint torques.
     pub foot_force_b_n: [[f64; 3]; N_LEGS],
-    /// Ground-truth base state (see [`GroundTruthBase`]).
-    pub ground_truth: GroundTruthBase,
 }
 
 impl SensorFrame {
@@ -78,6 +69,7 @@ impl SensorFrame {
         let groups: [(&str, &[f64]); 10] = [
             ("leg_q_rad", &self.leg_q_rad),
             ("leg_dq_rad_s", &self.leg_dq_rad_s),
+            ("leg_tau_nm", &self.leg_tau_nm),
             ("arm_q_rad", &self.arm_q_rad),
             ("arm_dq_rad_s", &self.arm_dq_rad_s),
             ("imu.quat_wxyz", &self.imu.quat_wxyz),
@@ -85,15 +77,14 @@ impl SensorFrame {
             ("imu.accel_m_s2", &self.imu.accel_m_s2),
             ("foot_force_n", &self.foot_force_n),
             ("foot_force_b_n", foot_force_b),
-            ("ground_truth.pos_m", &self.ground_truth.pos_m),
         ];
         for (name, values) in groups {
             if !all_finite(values) {
                 return Err(format!("{name} holds a non-finite value"));
             }
         }
-        if !all_finite(&self.ground_truth.lin_vel_m_s) || !self.sim_time_s.is_finite() {
-            return Err("ground_truth.lin_vel_m_s or sim_time_s is not finite".into());
+        if !self.sim_time_s.is_finite() {
+            return Err("sim_time_s is not finite".into());
         }
         let n: f64 = self.imu.quat_wxyz.iter().map(|v| v * v).sum::<f64>().sqrt();
         if (n - 1.0).abs() > 1e-3 {

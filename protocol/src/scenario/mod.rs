@@ -8,7 +8,7 @@
 //! file's own values.
 //!
 //! One module per section: [`leader`](LeaderSpec), [`payload`](Payload),
-//! [`terrain`](Terrain), the checks of the whole in `validate.rs`, the error in `error.rs`;
+//! [`terrain`](Terrain), [`sensors`](SensorSpec), the checks of the whole in `validate.rs`, the error in `error.rs`;
 //! the `[controller]` section is [`crate::controller`].
 //!
 //! ```toml
@@ -41,6 +41,7 @@
 mod error;
 mod leader;
 mod payload;
+mod sensors;
 mod terrain;
 #[cfg(test)]
 mod tests;
@@ -51,6 +52,7 @@ pub use error::ScenarioError;
 pub(crate) use error::{finite, invalid, non_negative, positive};
 pub use leader::{LeaderInput, LeaderKind, LeaderSpec, VelocitySegment, Waypoint};
 pub use payload::{Payload, MAX_SPOKE_M, MIN_HOOK_SPACING_M};
+pub use sensors::{EncoderNoise, FootNoise, ImuNoise, SensorModel, SensorSpec};
 pub use terrain::Terrain;
 
 use crate::controller::apply_walk_preset;
@@ -177,6 +179,9 @@ pub struct Scenario {
     /// The ground.
     #[serde(default)]
     pub terrain: Terrain,
+    /// The robots' sensor errors.
+    #[serde(default)]
+    pub sensors: SensorSpec,
     /// Who leads and how.
     #[serde(default)]
     pub leader: LeaderSpec,

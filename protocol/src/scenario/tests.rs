@@ -233,3 +233,28 @@ fn robot_overrides_keep_other_defaults() {
     assert_eq!(s.robot.foot_friction, 1.1);
     assert_eq!(s.robot.thigh_length_m, 0.25);
 }
+
+#[test]
+fn sensors_default_to_the_noise_model_and_bad_values_name_their_field() {
+    let s = Scenario::from_toml(BASE).unwrap();
+    assert_eq!(s.sensors, SensorSpec::default());
+    assert_eq!(s.sensors.model, SensorModel::Noisy);
+    let exact = Scenario::from_toml(&format!("{BASE}[sensors]\nmodel = \"exact\"\n")).unwrap();
+    assert_eq!(exact.sensors, SensorSpec::exact());
+    let one =
+        Scenario::from_toml(&format!("{BASE}[sensors.imu]\ngyro_noise_rad_s = 0.01\n")).unwrap();
+    assert_eq!(one.sensors.imu.gyro_noise_rad_s, 0.01);
+    assert_eq!(
+        one.sensors.imu.accel_bias_m_s2,
+        ImuNoise::default().accel_bias_m_s2
+    );
+    assert_eq!(
+        field_of(&format!("{BASE}[sensors.encoders]\nleg_q_rad = -1e-4\n")),
+        "sensors.encoders.leg_q_rad"
+    );
+    assert_eq!(
+        field_of(&format!("{BASE}[sensors.feet]\nforce_n = 1000.0\n")),
+        "sensors.feet.force_n"
+    );
+    assert!(Scenario::from_toml(&format!("{BASE}[sensors.imu]\ngyro_noise = 0.1\n")).is_err());
+}

@@ -31,6 +31,7 @@ impl Scenario {
         positive("lockstep_timeout_s", self.lockstep_timeout_s)?;
         positive("startup_timeout_s", self.startup_timeout_s)?;
         positive("stale_command_s", self.stale_command_s)?;
+        self.sensors.validate()?;
 
         if self.robots.is_empty() {
             return Err(invalid("robots", "[] (at least one robot)"));

@@ -166,6 +166,12 @@ pub fn sensors_xml(x: &mut String, n: Names) {
                 r#"<jointvel name="{}" joint="{j}"/>"#,
                 n.sensor(&format!("dq_{leg}_{link}"))
             );
+            let _ = writeln!(
+                x,
+                r#"<actuatorfrc name="{}" actuator="{}"/>"#,
+                n.sensor(&format!("tau_{leg}_{link}")),
+                n.motor(leg, link)
+            );
         }
     }
     for j in 0..3 {
@@ -192,16 +198,6 @@ pub fn sensors_xml(x: &mut String, n: Names) {
         x,
         r#"<accelerometer name="{}" site="{imu}"/>"#,
         n.sensor("accel")
-    );
-    let _ = writeln!(
-        x,
-        r#"<framepos name="{}" objtype="site" objname="{imu}"/>"#,
-        n.sensor("pos")
-    );
-    let _ = writeln!(
-        x,
-        r#"<framelinvel name="{}" objtype="site" objname="{imu}"/>"#,
-        n.sensor("linvel")
     );
     for leg in 0..4 {
         let _ = writeln!(

@@ -3,11 +3,12 @@
 //! end: the clock finished, every agent told, the report published.
 
 use super::bus::{Bus, SimWorld};
-use super::{Loop, RunOutput, GROUND_TRUTH_EVERY_TICKS};
+use super::{Loop, RunOutput};
 use crate::mjcf::Carrier;
 use crate::stats::rpy;
 use anyhow::Result;
 use pacc_protocol::messages::clock::RunState;
+use pacc_protocol::messages::report::GROUND_TRUTH_EVERY_TICKS;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, SimReport};
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::RobotId;

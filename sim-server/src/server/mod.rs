@@ -38,8 +38,6 @@ use std::time::{Duration, Instant};
 
 /// Damping gain of the safe mode.
 pub const DAMP_KD_NM_S_PER_RAD: f64 = 5.0;
-/// Ground truth is published every this many ticks.
-pub const GROUND_TRUTH_EVERY_TICKS: u64 = 10;
 
 /// Options of one sim-server run.
 #[derive(Debug, Clone)]

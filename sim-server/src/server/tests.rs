@@ -7,7 +7,7 @@ use pacc_protocol::encode;
 use pacc_protocol::keys::RobotChannel;
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth};
-use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
+use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame};
 use pacc_protocol::RobotId;
 
 /// What a robot was driven with during one tick: the first torque, or damping.
@@ -50,6 +50,7 @@ impl SimWorld for FakeWorld {
             sim_time_s: self.time_s(),
             leg_q_rad: [0.0; 12],
             leg_dq_rad_s: [0.0; 12],
+            leg_tau_nm: [0.0; 12],
             arm_q_rad: [0.0; 3],
             arm_dq_rad_s: [0.0; 3],
             imu: Imu {
@@ -60,10 +61,6 @@ impl SimWorld for FakeWorld {
             foot_contact: [true; 4],
             foot_force_n: [50.0; 4],
             foot_force_b_n: [[0.0; 3]; 4],
-            ground_truth: GroundTruthBase {
-                pos_m: [0.0, 0.0, 0.3],
-                lin_vel_m_s: [0.0; 3],
-            },
         }
     }
     fn set_torques(&mut self, idx: usize, tau_nm: &[f64]) {

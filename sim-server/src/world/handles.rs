@@ -11,13 +11,12 @@ use pacc_protocol::RobotId;
 pub(super) struct SensorAdr {
     pub(super) q: [usize; N_LEG_JOINTS],
     pub(super) dq: [usize; N_LEG_JOINTS],
+    pub(super) tau: [usize; N_LEG_JOINTS],
     pub(super) arm_q: [usize; N_ARM_JOINTS],
     pub(super) arm_dq: [usize; N_ARM_JOINTS],
     pub(super) quat: usize,
     pub(super) gyro: usize,
     pub(super) accel: usize,
-    pub(super) pos: usize,
-    pub(super) linvel: usize,
     pub(super) touch: [usize; N_LEGS],
 }
 
@@ -58,6 +57,7 @@ pub(super) fn handles(
     let mut torque_limit = [0.0; N_LEG_JOINTS];
     let mut q = [0; N_LEG_JOINTS];
     let mut dq = [0; N_LEG_JOINTS];
+    let mut tau = [0; N_LEG_JOINTS];
     for leg in 0..N_LEGS {
         for link in 0..3 {
             let i = leg * 3 + link;
@@ -68,6 +68,7 @@ pub(super) fn handles(
             torque_limit[i] = scenario.robot.torque_limit_nm[link];
             q[i] = sensor(format!("q_{leg}_{link}"))?;
             dq[i] = sensor(format!("dq_{leg}_{link}"))?;
+            tau[i] = sensor(format!("tau_{leg}_{link}"))?;
         }
     }
     let mut arm_qpos = [0; N_ARM_JOINTS];
@@ -101,13 +102,12 @@ pub(super) fn handles(
         sensors: SensorAdr {
             q,
             dq,
+            tau,
             arm_q,
             arm_dq,
             quat: sensor("quat".into())?,
             gyro: sensor("gyro".into())?,
             accel: sensor("accel".into())?,
-            pos: sensor("pos".into())?,
-            linvel: sensor("linvel".into())?,
             touch,
         },
     })

@@ -3,6 +3,7 @@
 //!
 //! - `handles`: where each robot's joints, actuators and sensors sit in the compiled model.
 //! - `sensors`: the sensor frame an agent receives, and the feet's contact forces.
+//! - `noise`: the sensors' errors of the scenario's `[sensors]`.
 //! - `payload`: the payload's state, the terrain beneath it, the hook forces, the human.
 //! - `kinematics`: poses, centres of mass and Jacobians for the tests against the agent's
 //!   models.
@@ -10,6 +11,7 @@
 
 mod handles;
 mod kinematics;
+mod noise;
 mod payload;
 mod sensors;
 mod snapshot;
@@ -60,6 +62,7 @@ pub struct World {
     floor_geoms: Vec<usize>,
     steps_per_tick: u64,
     physics_steps: u64,
+    sensor_errors: noise::SensorErrors,
 }
 
 impl World {
@@ -137,6 +140,7 @@ impl World {
             floor_geoms,
             steps_per_tick: scenario.physics_steps_per_tick(),
             physics_steps: 0,
+            sensor_errors: noise::SensorErrors::new(scenario.sensors, scenario.seed),
         })
     }
 

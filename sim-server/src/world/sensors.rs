@@ -1,16 +1,25 @@
-//! The sensor frame an agent receives, and the ground's forces on the feet.
+//! The sensor frame an agent receives (the robot's own sensors: no position, no linear
+//! velocity), and the ground's forces on the feet.
 
 use super::World;
 use nalgebra::{Matrix3, Vector3};
-use pacc_protocol::messages::sim_to_agent::{GroundTruthBase, Imu, SensorFrame};
+use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame};
 use pacc_protocol::messages::N_LEGS;
 
 /// Touch-sensor force above which a foot counts as in contact.
 pub const CONTACT_THRESHOLD_N: f64 = 1.0;
 
 impl World {
-    /// The sensor frame of robot number `idx` (scenario order) for `tick`.
+    /// The sensor frame of robot number `idx` (scenario order) for `tick`, with the errors of
+    /// the scenario's `[sensors]`.
     pub fn sensor_frame(&self, idx: usize, tick: u64) -> SensorFrame {
+        let mut frame = self.exact_sensor_frame(idx, tick);
+        self.sensor_errors.apply(&mut frame);
+        frame
+    }
+
+    /// The simulator's exact readings of robot `idx` for `tick`.
+    fn exact_sensor_frame(&self, idx: usize, tick: u64) -> SensorFrame {
         let r = &self.robots[idx];
         let sd = self.data.sensordata();
         let s = &r.sensors;
@@ -26,6 +35,7 @@ impl World {
             sim_time_s: self.time_s(),
             leg_q_rad: s.q.map(pick),
             leg_dq_rad_s: s.dq.map(pick),
+            leg_tau_nm: s.tau.map(pick),
             arm_q_rad: s.arm_q.map(pick),
             arm_dq_rad_s: s.arm_dq.map(pick),
             imu: Imu {
@@ -36,10 +46,6 @@ impl World {
             foot_contact: touch.map(|f| f > CONTACT_THRESHOLD_N),
             foot_force_n: touch,
             foot_force_b_n: self.foot_forces_b(idx),
-            ground_truth: GroundTruthBase {
-                pos_m: pick3(s.pos),
-                lin_vel_m_s: pick3(s.linvel),
-            },
         }
     }
 
