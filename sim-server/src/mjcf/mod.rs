@@ -82,7 +82,7 @@ fn compose(s: &Scenario, fit: Option<&Fit>, hook_mass: f64) -> Result<String, Wo
     let _ = writeln!(x, r#"<compiler angle="radian" autolimits="true"/>"#);
     let _ = writeln!(
         x,
-        r#"<option timestep="{}" integrator="implicitfast" gravity="0 0 -9.81"/>"#,
+        r#"<option timestep="{}" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic" impratio="100"/>"#,
         s.physics_dt_s
     );
     let _ = writeln!(
