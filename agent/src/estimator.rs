@@ -7,8 +7,9 @@
 //! - its force sensor: a ramp between [`TRUST_FORCE_MIN_N`] and [`TRUST_FORCE_FULL_N`];
 //! - the gait's schedule: none in swing, ramped out over the last [`TRUST_RAMP_OUT_S`] before
 //!   the scheduled lift-off;
-//! - the time on the ground: ramped in over [`TRUST_RAMP_IN_S`] after the foot took load, so
-//!   the touch-down's impact (the foot still sinking and bouncing) does not count as standing.
+//! - the time on the ground: ramped in (quadratically) over [`TRUST_RAMP_IN_S`] after the foot
+//!   took load, so the touch-down's impact (the foot still sinking and bouncing) does not count
+//!   as standing.
 //!
 //! The filter starts once three feet carry load, from the scenario's start (x, y) and the height
 //! the stance feet give on level ground; before that the height is the lowest foot's.
@@ -60,7 +61,7 @@ pub struct Estimate {
 pub const TRUST_FORCE_MIN_N: f64 = 10.0;
 /// From this foot force on, full contact confidence.
 pub const TRUST_FORCE_FULL_N: f64 = 40.0;
-/// Contact confidence grows over this long after a foot took load…
+/// Contact confidence grows (as the square of the time) over this long after a foot took load…
 pub const TRUST_RAMP_IN_S: f64 = 0.25;
 /// …and falls over this long before the gait lifts it.
 pub const TRUST_RAMP_OUT_S: f64 = 0.05;
@@ -114,7 +115,7 @@ impl StateEstimator {
                 return 0.0;
             };
             let since = *self.loaded_since[leg].get_or_insert(t);
-            let ramp_in = (t - since) / TRUST_RAMP_IN_S;
+            let ramp_in = ((t - since) / TRUST_RAMP_IN_S).clamp(0.0, 1.0).powi(2);
             let ramp_out = left / TRUST_RAMP_OUT_S;
             force.min(ramp_in).min(ramp_out).clamp(0.0, 1.0)
         });
