@@ -254,22 +254,15 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
         "agent 1's report on {r1_report} did not reach the recorder: {seen:?}"
     );
 
-    // 1c. agent 1's telemetry reaches the leader, which follows waypoints on the leader
-    //      robot's reported pose.
+    // 1c. the sim's ground truth of robot 1 reaches the leader, which follows waypoints on the
+    //      leader robot's true pose (the operator's eyes); the agents never get it.
     let leader = client("leader");
-    let r1_telemetry = keys.robot(r1, RobotChannel::Telemetry);
-    let (_poses, poses) = subscribe(&leader, &r1_telemetry);
+    let r1_truth = keys.ground_truth(r1);
+    let (_poses, poses) = subscribe(&leader, &r1_truth);
     let mut seen = Vec::new();
     assert!(
-        put_until_seen(
-            &agent1,
-            Via::Publisher,
-            &r1_telemetry,
-            "pose-1",
-            &poses,
-            &mut seen
-        ),
-        "agent 1's telemetry on {r1_telemetry} did not reach the leader: {seen:?}"
+        put_until_seen(&sim, Via::Publisher, &r1_truth, "pose-1", &poses, &mut seen),
+        "robot 1's ground truth on {r1_truth} did not reach the leader: {seen:?}"
     );
 
     // 2. agent 2 -> robot 1's command: dropped; agent 2 -> robot 2's command: delivered.
@@ -303,6 +296,31 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
     assert!(
         seen.iter().all(|(k, _)| k != &r1_sensors),
         "agent 2 received robot 1's sensors: {seen:?}"
+    );
+    drop(subs);
+
+    // 3b. agent 2 subscribes to its own robot's ground truth and sensors: only the sensors
+    //     arrive (an agent knows its robot through its sensor frame only).
+    let r2_truth = keys.ground_truth(r2);
+    let (tx, own) = mpsc::channel();
+    let mut subs = Vec::new();
+    for key in [&r2_truth, &r2_sensors] {
+        let tx = tx.clone();
+        subs.push(
+            agent2
+                .declare_subscriber(key.as_str())
+                .callback(move |s| {
+                    let p = String::from_utf8_lossy(&s.payload().to_bytes()).into_owned();
+                    let _ = tx.send((s.key_expr().as_str().to_string(), p));
+                })
+                .wait()
+                .expect("subscribe"),
+        );
+    }
+    let seen = denied_then_marker(&sim, (&r2_truth, "robot-2-truth"), &r2_sensors, &own);
+    assert!(
+        seen.iter().all(|(k, _)| k != &r2_truth),
+        "agent 2 received its robot's ground truth: {seen:?}"
     );
     drop(subs);
 
