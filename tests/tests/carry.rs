@@ -117,16 +117,29 @@ fn rr_rigid_bar_on_flat_ground() {
 }
 
 /// The rigid bar with the centred support model: carried as cleanly, with the paper's force
-/// signs, and the leader walks its commanded 0.1 m/s for 25 s (2.5 m) within 5 %. With the
-/// legacy model it walks 3.45 m (RESULTS.md).
+/// signs, and the leader walks its commanded 0.1 m/s for 25 s (2.5 m) within 5 %, measured on
+/// the simulator's truth over the commanded window (3 s to 28 s; the trunk also settles a few
+/// centimetres forward under the bar while it stands, before the window). With the legacy model
+/// it walks faster (RESULTS.md).
 #[test]
 fn rr_rigid_bar_with_the_centred_support_model_keeps_the_commanded_speed() {
-    let (m, _) = run("rr-rigid-flat-centred.toml", "carry-rr-rigid-centred");
+    let (m, out) = run("rr-rigid-flat-centred.toml", "carry-rr-rigid-centred");
     assert_carried(&m, 0.05);
     let rs = robots(&m).unwrap();
     let (leader, follower) = (&rs[0], &rs[1]);
     assert!(f(leader, "fx_mean_n") < 0.0 && f(follower, "fx_mean_n") > 0.0);
-    let d = f(leader, "distance_m");
+    let truth = read_csv(&out, "robot-0-ground-truth.csv");
+    let x_at = |t: f64| -> f64 {
+        let row = truth
+            .iter()
+            .min_by(|a, b| {
+                let d = |r: &CsvRow| (r["sim_time_s"].parse::<f64>().unwrap() - t).abs();
+                d(a).total_cmp(&d(b))
+            })
+            .expect("ground truth rows");
+        row["x_m"].parse().unwrap()
+    };
+    let d = x_at(28.0) - x_at(3.0);
     assert!((d - 2.5).abs() <= 0.125, "leader walked {d} m for 2.5 m");
     assert!(f(follower, "distance_m") > 2.0, "{follower}");
 }
