@@ -1,7 +1,8 @@
 //! The feet's 3-axis force readings (`SensorFrame::foot_force_b_n`) against the physics: a robot
 //! held in its home pose on flat ground carries its weight on its feet, each foot's force is the
 //! touch sensor's normal force and lies inside the friction cone, and the trunk-frame reading is
-//! the world force seen from the trunk.
+//! the world force seen from the trunk. The readings are the simulator's exact ones
+//! (`[sensors] model = "exact"`): the physics, not the noise model, is under test.
 
 use nalgebra::{UnitQuaternion, Vector3};
 use pacc_protocol::scenario::Scenario;
@@ -10,7 +11,7 @@ use pacc_sim::world::World;
 #[test]
 fn a_standing_robot_carries_its_weight_on_the_foot_force_readings() {
     let scenario = Scenario::from_toml(
-        "name = \"f\"\nduration_s = 2.0\n[[robots]]\nid = 0\nrole = \"leader\"\n",
+        "name = \"f\"\nduration_s = 2.0\n[[robots]]\nid = 0\nrole = \"leader\"\n[sensors]\nmodel = \"exact\"\n",
     )
     .unwrap();
     let mut world = World::new(&scenario).unwrap();

@@ -1,7 +1,7 @@
 //! Payload physics of the sim-server: the rigid bar hangs from both hooks and the hook-force
 //! ground truth (what `diag` publishes) carries its weight with the right sign; the rope
 //! payload hangs below the hooks without touching the ground; a frame or ropes shared by three
-//! robots hang evenly from all three.
+//! robots hang evenly from all three. Exact sensor readings: the physics is under test.
 
 use pacc_protocol::scenario::Scenario;
 use pacc_sim::world::World;
@@ -53,7 +53,7 @@ fn sprung_pendulum_period(s: &Scenario) -> f64 {
 
 fn pair(payload: &str) -> Scenario {
     Scenario::from_toml(&format!(
-        "name = \"p\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = -1.6 }}\n[payload]\n{payload}\n"
+        "name = \"p\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = -1.6 }}\n[payload]\n{payload}\n[sensors]\nmodel = \"exact\"\n"
     ))
     .unwrap()
 }
@@ -92,7 +92,7 @@ fn rope_payload_hangs_clear_of_the_ground() {
 /// Leader at the origin (arm back), followers at (x, ±y) (arms front).
 fn team(x: f64, y: f64, payload: &str) -> Scenario {
     Scenario::from_toml(&format!(
-        "name = \"team\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = {y} }}\n[[robots]]\nid = 2\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = -{y} }}\n[payload]\n{payload}\n"
+        "name = \"team\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"leader\"\narm_mount = \"back\"\n[[robots]]\nid = 1\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = {y} }}\n[[robots]]\nid = 2\nrole = \"follower\"\nstart = {{ x_m = {x}, y_m = -{y} }}\n[payload]\n{payload}\n[sensors]\nmodel = \"exact\"\n"
     ))
     .unwrap()
 }
