@@ -97,11 +97,6 @@ impl StateEstimator {
         }
     }
 
-    /// Foot velocity measurements refused as slips so far, per leg.
-    pub fn rejected_slips(&self) -> [u64; 4] {
-        self.filter.as_ref().map_or([0; 4], |f| f.rejected)
-    }
-
     /// The estimate of `frame`; `stance_left_s`: per leg, the time the gait keeps it on the
     /// ground (None: in swing; a foot searching for the ground counts as on it).
     pub fn update(&mut self, frame: &SensorFrame, stance_left_s: [Option<f64>; 4]) -> Estimate {
