@@ -219,7 +219,8 @@ fn kinematic_estimate(frame: &SensorFrame, kin: &LegKinematics) -> Estimate {
 }
 
 /// The estimate of one frame with the trunk placed at `base_pos` moving at `base_vel` (tests).
-pub fn estimate_at(
+#[cfg(test)]
+pub(crate) fn estimate_at(
     frame: &SensorFrame,
     kin: &LegKinematics,
     model: &BodyModel,

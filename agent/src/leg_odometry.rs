@@ -201,24 +201,41 @@ impl LegOdometry {
         }
         let r = Matrix3::identity() * (self.noise.foot_velocity_m_s.powi(2) / t);
         let y = z - self.velocity();
-        let s = hm * self.p * hm.transpose() + r;
-        let Some(c) = Cholesky::new(s) else {
+        let Some(c) = self.innovation_factor(&hm, r) else {
             return;
         };
         if y.dot(&c.solve(&y)) > self.noise.velocity_gate {
             self.rejected[leg] += 1;
             return;
         }
-        self.update(&hm, y, r);
+        self.apply(&hm, y, r, &c);
     }
 
-    /// The Kalman update with innovation `y` of measurement matrix `hm` and noise `r` (Joseph
-    /// form, so that P stays symmetric and positive).
+    /// The Cholesky factor of the innovation covariance H P Hᵀ + R.
+    fn innovation_factor(
+        &self,
+        hm: &SMatrix<f64, 3, N>,
+        r: Matrix3<f64>,
+    ) -> Option<Cholesky<f64, nalgebra::Const<3>>> {
+        Cholesky::new(hm * self.p * hm.transpose() + r)
+    }
+
+    /// The Kalman update with innovation `y` of measurement matrix `hm` and noise `r`.
     fn update(&mut self, hm: &SMatrix<f64, 3, N>, y: Vector3<f64>, r: Matrix3<f64>) {
-        let s = hm * self.p * hm.transpose() + r;
-        let Some(c) = Cholesky::new(s) else {
-            return;
-        };
+        if let Some(c) = self.innovation_factor(hm, r) {
+            self.apply(hm, y, r, &c);
+        }
+    }
+
+    /// The update with the innovation covariance's factor `c` (Joseph form, so that P stays
+    /// symmetric and positive).
+    fn apply(
+        &mut self,
+        hm: &SMatrix<f64, 3, N>,
+        y: Vector3<f64>,
+        r: Matrix3<f64>,
+        c: &Cholesky<f64, nalgebra::Const<3>>,
+    ) {
         let pht = self.p * hm.transpose();
         let k: SMatrix<f64, N, 3> = c.solve(&pht.transpose()).transpose();
         self.x += k * y;

@@ -6,6 +6,8 @@
 use crate::estimation::{unwrap_angles, wrap_angle, Pair};
 use anyhow::{anyhow, Result};
 use pacc_protocol::messages::report::Telemetry;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -67,23 +69,7 @@ pub fn fig5(
             lo = lo.min(0.0);
             hi = hi.max(margin_m * 1.5);
         }
-        if !lo.is_finite() || !hi.is_finite() {
-            (lo, hi) = (-1.0, 1.0);
-        }
-        let pad = ((hi - lo) * 0.08).max(1e-3);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(32)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("time [s]")
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        let mut chart = time_panel(panel, title, t_max, (lo, hi))?;
         for (i, (id, r)) in rows.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let pts: Vec<(f64, f64)> = r
@@ -109,13 +95,7 @@ pub fn fig5(
                 ))
                 .map_err(|e| anyhow!("{e}"))?;
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 15))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        draw_legend(&mut chart)?;
     }
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
@@ -189,29 +169,13 @@ pub fn estimate(
             .iter()
             .map(|(id, p)| (*id, estimate_lines(p, get, angle)))
             .collect();
-        let (mut lo, mut hi) = lines
+        let (lo, hi) = lines
             .iter()
             .flat_map(|(_, l)| l.iter().flatten())
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, v)| {
                 (a.min(*v), b.max(*v))
             });
-        if !lo.is_finite() || !hi.is_finite() {
-            (lo, hi) = (-1.0, 1.0);
-        }
-        let pad = ((hi - lo) * 0.08).max(1e-3);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(32)
-            .y_label_area_size(64)
-            .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
-            .map_err(|e| anyhow!("{e}"))?;
-        chart
-            .configure_mesh()
-            .x_desc("time [s]")
-            .label_style(("sans-serif", 15))
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        let mut chart = time_panel(panel, title, t_max, (lo, hi))?;
         for (i, (id, [est, truth])) in lines.into_iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let label = format!("robot {id} ({})", roles.get(&id).map_or("", |s| s.as_str()));
@@ -247,15 +211,51 @@ pub fn estimate(
                     + PathElement::new(vec![(0, 0), (6, 0)], style)
                     + PathElement::new(vec![(11, 0), (18, 0)], style)
             });
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 15))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| anyhow!("{e}"))?;
+        draw_legend(&mut chart)?;
     }
     root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// One time-series panel of a figure: its caption, a time axis to `t_max` and a value axis over
+/// `(lo, hi)` padded by 8 % (−1…1 when there are no values).
+fn time_panel<'a, 'b>(
+    panel: &'a DrawingArea<BitMapBackend<'b>, Shift>,
+    title: &str,
+    t_max: f64,
+    (mut lo, mut hi): (f64, f64),
+) -> Result<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>> {
+    if !lo.is_finite() || !hi.is_finite() {
+        (lo, hi) = (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-3);
+    let mut chart = ChartBuilder::on(panel)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(32)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("time [s]")
+        .label_style(("sans-serif", 15))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    Ok(chart)
+}
+
+/// The legend box of a panel.
+fn draw_legend<'a, 'b: 'a>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 15))
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
 

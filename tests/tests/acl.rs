@@ -85,16 +85,31 @@ fn world(tag: &str) -> Keys {
 type Inbox = mpsc::Receiver<(String, String)>;
 
 fn subscribe(session: &zenoh::Session, key: &str) -> (zenoh::pubsub::Subscriber<()>, Inbox) {
+    let (mut subs, rx) = subscribe_all(session, &[key]);
+    (subs.remove(0), rx)
+}
+
+/// Subscribes to each of `keys`, all into one inbox.
+fn subscribe_all(
+    session: &zenoh::Session,
+    keys: &[&str],
+) -> (Vec<zenoh::pubsub::Subscriber<()>>, Inbox) {
     let (tx, rx) = mpsc::channel();
-    let sub = session
-        .declare_subscriber(key)
-        .callback(move |s| {
-            let payload = String::from_utf8_lossy(&s.payload().to_bytes()).into_owned();
-            let _ = tx.send((s.key_expr().as_str().to_string(), payload));
+    let subs = keys
+        .iter()
+        .map(|key| {
+            let tx = tx.clone();
+            session
+                .declare_subscriber(*key)
+                .callback(move |s| {
+                    let payload = String::from_utf8_lossy(&s.payload().to_bytes()).into_owned();
+                    let _ = tx.send((s.key_expr().as_str().to_string(), payload));
+                })
+                .wait()
+                .unwrap_or_else(|e| panic!("subscribing to {key}: {e}"))
         })
-        .wait()
-        .unwrap_or_else(|e| panic!("subscribing to {key}: {e}"));
-    (sub, rx)
+        .collect();
+    (subs, rx)
 }
 
 /// How a test publishes: through a declared publisher, as the sim's sensors and the agents'
@@ -277,21 +292,7 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
     // 3. agent 2 subscribes to robot 1's and robot 2's sensors: only robot 2's arrive.
     let r1_sensors = keys.robot(r1, RobotChannel::Sensors);
     let r2_sensors = keys.robot(r2, RobotChannel::Sensors);
-    let (tx, sensors) = mpsc::channel();
-    let mut subs = Vec::new();
-    for key in [&r1_sensors, &r2_sensors] {
-        let tx = tx.clone();
-        subs.push(
-            agent2
-                .declare_subscriber(key.as_str())
-                .callback(move |s| {
-                    let p = String::from_utf8_lossy(&s.payload().to_bytes()).into_owned();
-                    let _ = tx.send((s.key_expr().as_str().to_string(), p));
-                })
-                .wait()
-                .expect("subscribe"),
-        );
-    }
+    let (subs, sensors) = subscribe_all(&agent2, &[&r1_sensors, &r2_sensors]);
     let seen = denied_then_marker(&sim, (&r1_sensors, "robot-1-frame"), &r2_sensors, &sensors);
     assert!(
         seen.iter().all(|(k, _)| k != &r1_sensors),
@@ -302,21 +303,7 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
     // 3b. agent 2 subscribes to its own robot's ground truth and sensors: only the sensors
     //     arrive (an agent knows its robot through its sensor frame only).
     let r2_truth = keys.ground_truth(r2);
-    let (tx, own) = mpsc::channel();
-    let mut subs = Vec::new();
-    for key in [&r2_truth, &r2_sensors] {
-        let tx = tx.clone();
-        subs.push(
-            agent2
-                .declare_subscriber(key.as_str())
-                .callback(move |s| {
-                    let p = String::from_utf8_lossy(&s.payload().to_bytes()).into_owned();
-                    let _ = tx.send((s.key_expr().as_str().to_string(), p));
-                })
-                .wait()
-                .expect("subscribe"),
-        );
-    }
+    let (subs, own) = subscribe_all(&agent2, &[&r2_truth, &r2_sensors]);
     let seen = denied_then_marker(&sim, (&r2_truth, "robot-2-truth"), &r2_sensors, &own);
     assert!(
         seen.iter().all(|(k, _)| k != &r2_truth),

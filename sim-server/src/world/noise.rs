@@ -143,6 +143,7 @@ impl SensorErrors {
 }
 
 /// The quaternion (w, x, y, z) of the rotation vector `v` (world frame when left-multiplied).
+/// Plain arithmetic rather than nalgebra's: the shipped lockstep runs depend on its rounding.
 fn quat_from_rotvec(v: [f64; 3]) -> [f64; 4] {
     let angle = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     if angle < 1e-12 {
@@ -230,8 +231,7 @@ mod tests {
         let yaw = |tick: u64| {
             let mut f = frame(tick);
             e.apply(&mut f);
-            let q = f.imu.quat_wxyz;
-            (2.0 * (q[0] * q[3] + q[1] * q[2])).atan2(1.0 - 2.0 * (q[2] * q[2] + q[3] * q[3]))
+            crate::stats::rpy(f.imu.quat_wxyz)[2]
         };
         let rate = (yaw(20_000) - yaw(10_000)) / 20.0;
         let [drift]: [f64; 1] = e.bias(1, channel::YAW, spec.imu.yaw_drift_rad_s);
