@@ -9,6 +9,8 @@
 //! ## Layout
 //! - [`ids`]: [`WorldName`] and [`RobotId`], the typed ids keys are built from.
 //! - [`keys`]: the one place where key expressions are built and parsed.
+//! - [`circuit`]: the terrain's geometry (pallet stairs, seeded rock field, the two-stage
+//!   circuit's lanes and stages), shared by the sim-server (its world) and the launcher (its maps).
 //! - [`codec`]: the versioned postcard envelope: [`encode`] / [`decode`] and [`DecodeError`].
 //! - [`messages`]: message structs, one module per direction.
 //! - [`robot`]: the robot and PACC-arm description (Aliengo-class numbers by default), shared by the
@@ -18,6 +20,7 @@
 //! - [`scenario`]: the TOML scenario file, parsed with serde and validated field by field.
 #![warn(missing_docs)]
 
+pub mod circuit;
 pub mod codec;
 pub mod controller;
 pub mod ids;

@@ -6,14 +6,15 @@
 //!
 //! ## Layout
 //! - [`names`]: MuJoCo element names of each robot, in one place.
-//! - [`circuit`]: the terrain's geometry (stairs, rocks, the circuit's lanes and stages).
+//! - [`circuit`]: the terrain's geometry (stairs, rocks, the circuit's lanes and stages),
+//!   re-exported from `pacc_protocol::circuit` (pure Rust, shared with the launcher's plots).
 //! - [`mjcf`]: the scenario → MJCF text (pure; unit-tested without MuJoCo).
 //! - [`world`]: the compiled MuJoCo world: sensors, torques, stepping.
 //! - [`stats`]: per-robot ground-truth statistics (falls, heights, distance).
 //! - [`server`]: the run loop (lockstep / real time) with its I/O injected, its Zenoh adapter,
 //!   and the end-of-run report.
 
-pub mod circuit;
+pub use pacc_protocol::circuit;
 pub mod mjcf;
 pub mod names;
 pub mod server;

@@ -2,7 +2,7 @@
 //! field, and the paper's two-stage circuit (its lanes and stage boundaries). The MJCF writer
 //! builds these boxes; [`CircuitProgress`] judges the leader's progress on the same layout.
 
-use pacc_protocol::scenario::{Scenario, Terrain};
+use crate::scenario::{Scenario, Terrain};
 
 /// Pallet depth (paper Fig. 4: pallets 55 cm deep, 16 cm bottom, 13 cm top).
 pub const PALLET_DEPTH_M: f64 = 0.55;
