@@ -1,6 +1,8 @@
 //! The `pacc` command line: its subcommands, and how each one ends (exit code and what it
 //! prints). An error is printed once, as its chain of causes on one line.
 
+use crate::campaign::merge::{self, MergeArgs};
+use crate::campaign::{self, doc::CampaignDoc, CampaignArgs};
 use crate::inject::{self, InjectArgs};
 use crate::launcher::{self, RunArgs};
 use crate::metrics::Metrics;
@@ -31,6 +33,14 @@ pub enum Cmd {
     /// Run a scenario once per combination of overridden settings (`--set KEY=V1,V2`), with a
     /// table of the outcomes in `<out>/sweep.md` and `<out>/sweep.json`.
     Sweep(SweepArgs),
+    /// Run a scenario many times with settings drawn from a seed (a campaign file), or one
+    /// shard of it; writes each run, `<out>/campaign.json`, `campaign.md` (with the success
+    /// rate and its 95 % interval) and `falls.png`. Exit code 0: every run ran (clean or not);
+    /// 1: a run did not complete; 2: a bad campaign file.
+    Campaign(CampaignArgs),
+    /// Merge the output folders of a campaign's shards into one campaign.json / campaign.md /
+    /// falls.png, referring to the shards' runs. Exit code 1 when runs are missing.
+    CampaignMerge(MergeArgs),
 }
 
 /// How a command ended: its exit code (0 done, 1 a run that did not complete, 2 an error) and
@@ -101,7 +111,30 @@ pub fn execute(cmd: Cmd, shutdown: &Shutdown) -> Ending {
             },
             Err(e) => Ending::error(&e),
         },
+        Cmd::Campaign(args) => match campaign::run(&args, shutdown) {
+            Ok(doc) => campaign_ending(&doc, &args.out, args.dry_run),
+            Err(e) => Ending::error(&e),
+        },
+        Cmd::CampaignMerge(args) => match merge::run(&args) {
+            Ok(doc) => campaign_ending(&doc, &args.out, false),
+            Err(e) => Ending::error(&e),
+        },
         Cmd::Run(args) => run_ending(&args, launcher::run(&args, shutdown)),
+    }
+}
+
+/// How a campaign, a shard or a merge ends: 0 when every run it should hold ran to its end
+/// (clean or not) or it was a dry run, else 1; its table on stdout.
+pub fn campaign_ending(doc: &CampaignDoc, out: &std::path::Path, dry_run: bool) -> Ending {
+    let all_ran = doc.missing().is_empty()
+        && doc
+            .runs
+            .iter()
+            .all(|r| r.outcome.as_ref().is_none_or(|o| o.completed));
+    Ending {
+        code: if dry_run || all_ran { 0 } else { 1 },
+        stdout: format!("{}in {}\n", doc.markdown(), out.display()),
+        stderr: String::new(),
     }
 }
 

@@ -1,6 +1,6 @@
 //! # pacc-deploy
 //!
-//! The `pacc` application, on top of every other crate: the launcher, sweeps, the recorder, plots,
+//! The `pacc` application, on top of every other crate: the launcher, sweeps, campaigns, the recorder, plots,
 //! metrics, bad-input injection and the router. What the processes themselves need at run time
 //! (Zenoh arguments, logging, shutdown) is in `pacc-runtime`.
 //!
@@ -19,11 +19,17 @@
 //! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments.
 //! - [`sweep`]: `pacc sweep`: one scenario run per combination of overridden settings, with a
 //!   table of the outcomes (falls, ZMP, circuit).
+//! - [`campaign`]: `pacc campaign` and `campaign-merge`: randomized runs drawn from a seed, in
+//!   shards, their success rate and the map of their falls.
+//! - [`batch`]: what sweeps and campaigns share: dotted scenario keys, runs side by side, the
+//!   per-run summary.
 //!
 //! Zenoh configuration files for every deployment layout are in `deploy/zenoh/`, systemd units
 //! in `deploy/systemd/`; `deploy/README.md` is the multi-host guide.
 
 pub mod analysis;
+pub mod batch;
+pub mod campaign;
 pub mod cli;
 pub mod estimation;
 pub mod inject;

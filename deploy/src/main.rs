@@ -1,4 +1,5 @@
-//! `pacc`: the PACC application (`run`, `sweep`, `inject`, `router`).
+//! `pacc`: the PACC application (`run`, `sweep`, `campaign`, `campaign-merge`, `inject`,
+//! `router`).
 use clap::Parser;
 use pacc_deploy::cli::{execute, Cli, Ending};
 use pacc_runtime::process::{init_logging, Shutdown};

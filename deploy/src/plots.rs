@@ -15,9 +15,10 @@ use std::sync::Once;
 
 static FONT: Once = Once::new();
 
-fn register_font() {
+/// Registers the bundled DejaVu font once (text needs it: the bitmap backend has no system
+/// fonts here).
+pub(crate) fn register_font() {
     FONT.call_once(|| {
-        // Text needs a registered font: the bitmap backend has no system fonts here.
         let _ = plotters::style::register_font(
             "sans-serif",
             FontStyle::Normal,

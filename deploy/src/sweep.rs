@@ -8,16 +8,14 @@
 //! summarise them. Every combination is checked against the scenario schema before the first
 //! run starts, so a wrong key fails at once, naming the field.
 
-use crate::launcher::{self, LaunchOptions, RunArgs};
-use crate::metrics::Metrics;
+use crate::batch::{self, Job};
+pub use crate::batch::{apply, SweepRobot, SweepRun};
+use crate::launcher::LaunchOptions;
 use anyhow::{bail, Context, Result};
-use pacc_protocol::scenario::{Role, Scenario};
+use pacc_protocol::scenario::Scenario;
 use pacc_runtime::process::Shutdown;
-use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// What `pacc sweep` was asked to do.
 #[derive(Debug, Clone, clap::Args)]
@@ -108,68 +106,6 @@ fn parse_value(text: &str) -> toml::Value {
         .unwrap_or_else(|| toml::Value::String(text.to_string()))
 }
 
-/// Sets `key` (a dotted path; a number indexes an array) to `value` in `doc`, creating the
-/// tables on the way that are missing.
-pub fn apply(doc: &mut toml::Table, key: &str, value: toml::Value) -> Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
-    let (first, rest) = parts.split_first().context("empty key")?;
-    set_in_table(doc, first, rest, value, key)
-}
-
-fn set_in_table(
-    t: &mut toml::Table,
-    part: &str,
-    rest: &[&str],
-    value: toml::Value,
-    key: &str,
-) -> Result<()> {
-    match rest.split_first() {
-        None => {
-            t.insert(part.to_string(), value);
-            Ok(())
-        }
-        Some((next, rest)) => {
-            let slot = t
-                .entry(part.to_string())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            set_in_value(slot, part, next, rest, value, key)
-        }
-    }
-}
-
-/// Sets `part` (then `rest`) inside `slot`, the value called `name`.
-fn set_in_value(
-    slot: &mut toml::Value,
-    name: &str,
-    part: &str,
-    rest: &[&str],
-    value: toml::Value,
-    key: &str,
-) -> Result<()> {
-    match slot {
-        toml::Value::Table(t) => set_in_table(t, part, rest, value, key),
-        toml::Value::Array(a) => {
-            let idx: usize = part.parse().with_context(|| {
-                format!("{key}: `{name}` is an array, `{part}` is not an index")
-            })?;
-            let len = a.len();
-            let item = a
-                .get_mut(idx)
-                .with_context(|| format!("{key}: `{name}` has {len} entries, no [{idx}]"))?;
-            match rest.split_first() {
-                None => {
-                    *item = value;
-                    Ok(())
-                }
-                Some((next, rest)) => {
-                    set_in_value(item, &format!("{name}[{idx}]"), next, rest, value, key)
-                }
-            }
-        }
-        other => bail!("{key}: `{name}` is a {}, not a table", other.type_str()),
-    }
-}
-
 /// Every combination of the settings' values, the first setting varying slowest.
 pub fn combinations(settings: &[Setting]) -> Vec<Vec<(String, toml::Value)>> {
     settings.iter().fold(vec![Vec::new()], |acc, s| {
@@ -183,67 +119,6 @@ pub fn combinations(settings: &[Setting]) -> Vec<Vec<(String, toml::Value)>> {
             })
             .collect()
     })
-}
-
-/// One robot's outcome in one run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SweepRobot {
-    /// Robot id.
-    pub id: u16,
-    /// Role.
-    pub role: Role,
-    /// When it first fell (None: it did not).
-    pub fell_at_s: Option<f64>,
-    /// Where (world x, y).
-    pub fell_at_xy_m: Option<[f64; 2]>,
-    /// Fraction of ticks with the ZMP inside the support polygon (walking only).
-    pub zmp_inside_fraction: Option<f64>,
-    /// Horizontal distance from start to end.
-    pub distance_m: f64,
-}
-
-/// One run's line of `sweep.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SweepRun {
-    /// Its folder under the sweep's output folder.
-    pub dir: String,
-    /// The settings of this run (key, value as TOML).
-    pub settings: Vec<(String, String)>,
-    /// Whether the run reached its duration with every process healthy.
-    pub completed: bool,
-    /// On the circuit: whether it was completed.
-    pub circuit_completed: Option<bool>,
-    /// With a payload: whether it touched the ground.
-    pub payload_touched_ground: Option<bool>,
-    /// Per robot.
-    pub robots: Vec<SweepRobot>,
-}
-
-impl SweepRun {
-    fn new(dir: String, combo: &[(String, toml::Value)], m: &Metrics) -> Self {
-        Self {
-            dir,
-            settings: combo
-                .iter()
-                .map(|(k, v)| (k.clone(), v.to_string()))
-                .collect(),
-            completed: m.completed,
-            circuit_completed: m.circuit_completed,
-            payload_touched_ground: m.payload.as_ref().map(|p| p.touched_ground),
-            robots: m
-                .robots
-                .iter()
-                .map(|r| SweepRobot {
-                    id: r.id,
-                    role: r.role,
-                    fell_at_s: r.fell_at_s,
-                    fell_at_xy_m: r.fell_at_xy_m,
-                    zmp_inside_fraction: r.zmp_inside_fraction,
-                    distance_m: r.distance_m,
-                })
-                .collect(),
-        }
-    }
 }
 
 /// The markdown table of `sweep.md`: one line per run.
@@ -304,92 +179,41 @@ pub fn run(args: &SweepArgs, shutdown: &Shutdown) -> Result<Vec<SweepRun>> {
         .map(|s| parse_setting(s))
         .collect::<Result<Vec<_>>>()?;
     // Build and check every variant before the first run.
-    let mut variants = Vec::new();
-    for combo in combinations(&settings) {
+    let combos = combinations(&settings);
+    let mut jobs = Vec::new();
+    for (k, combo) in combos.iter().enumerate() {
         let mut doc: toml::Table = text
             .parse()
             .with_context(|| format!("parsing {}", args.scenario.display()))?;
-        for (k, v) in &combo {
-            apply(&mut doc, k, v.clone())?;
+        for (key, v) in combo {
+            apply(&mut doc, key, v.clone())?;
         }
         let variant = toml::to_string(&doc)?;
         let what: Vec<String> = combo.iter().map(|(k, v)| format!("{k} = {v}")).collect();
         Scenario::from_toml(&variant)
             .with_context(|| format!("the scenario with {}", what.join(", ")))?;
-        variants.push((combo, variant));
-    }
-    std::fs::create_dir_all(&args.out)?;
-    let n = variants.len();
-    let next = AtomicUsize::new(0);
-    let finished: Mutex<Vec<Option<SweepRun>>> = Mutex::new(vec![None; n]);
-    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    let quiet = args.jobs > 1;
-    let worker = || loop {
-        if shutdown.requested() || lock(&failure).is_some() {
-            break;
-        }
-        let k = next.fetch_add(1, Ordering::SeqCst);
-        let Some((combo, variant)) = variants.get(k) else {
-            break;
-        };
-        let outcome = run_one(args, k, n, combo, variant, quiet, shutdown).and_then(|run| {
-            let mut done = lock(&finished);
-            done[k] = Some(run);
-            // Rewritten after every run: an interrupted sweep keeps what it measured.
-            write_tables(&args.out, &done)
+        let dir = format!("run-{k:02}");
+        jobs.push(Job {
+            label: format!("sweep run {dir}"),
+            dir,
+            what: what.join(", "),
+            scenario: variant,
         });
-        if let Err(e) = outcome {
-            lock(&failure).get_or_insert(e);
-        }
-    };
-    std::thread::scope(|s| {
-        for _ in 0..usize::from(args.jobs).min(n) {
-            s.spawn(worker);
-        }
-    });
-    if let Some(e) = lock(&failure).take() {
-        return Err(e);
     }
-    let runs = lock(&finished).iter().flatten().cloned().collect();
-    Ok(runs)
-}
-
-/// A mutex's data, also after a panic in another run's thread (the data stays consistent:
-/// every writer replaces a whole entry).
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// Runs variant `k` of `n` in `run-kk/`.
-fn run_one(
-    args: &SweepArgs,
-    k: usize,
-    n: usize,
-    combo: &[(String, toml::Value)],
-    variant: &str,
-    quiet: bool,
-    shutdown: &Shutdown,
-) -> Result<SweepRun> {
-    let dir_name = format!("run-{k:02}");
-    let dir = args.out.join(&dir_name);
-    std::fs::create_dir_all(&dir)?;
-    let path = dir.join("scenario.toml");
-    std::fs::write(&path, variant)?;
-    tracing::info!(run = %dir_name, settings = ?combo, "sweep run {}/{n}", k + 1);
-    let m = launcher::run(
-        &RunArgs {
-            scenario: path,
-            out: dir,
-            world: None,
-            launch: args.launch.clone(),
-            port: None,
-            teleop: false,
-            quiet,
-        },
+    let mut finished: Vec<Option<SweepRun>> = vec![None; jobs.len()];
+    batch::run_all(
+        &args.out,
+        &jobs,
+        &args.launch,
+        args.jobs,
         shutdown,
-    )
-    .with_context(|| format!("sweep run {dir_name}"))?;
-    Ok(SweepRun::new(dir_name, combo, &m))
+        |k, m| {
+            finished[k] = Some(SweepRun::new(jobs[k].dir.clone(), &combos[k], &m));
+            // Rewritten after every run: an interrupted sweep keeps what it measured.
+            write_tables(&args.out, &finished)
+        },
+    )?;
+    Ok(finished.into_iter().flatten().collect())
 }
 
 /// `sweep.json` and `sweep.md` of the runs finished so far, in run order.
@@ -403,6 +227,7 @@ fn write_tables(out: &Path, done: &[Option<SweepRun>]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pacc_protocol::scenario::Role;
 
     #[test]
     fn a_setting_is_a_dotted_key_and_toml_values() {
@@ -445,47 +270,6 @@ mod tests {
         for bad in ["no_equals", "=1", "a..b=1", "a.b=", "a.b= , "] {
             assert!(parse_setting(bad).is_err(), "{bad}");
         }
-    }
-
-    #[test]
-    fn apply_sets_nested_keys_array_entries_and_creates_missing_tables() {
-        let mut doc: toml::Table = r#"
-            name = "x"
-            [leader]
-            start_delay_s = 3.0
-            [[robots]]
-            id = 0
-            [[robots]]
-            id = 1
-            start = { x_m = -2.0, y_m = 0.0 }
-        "#
-        .parse()
-        .unwrap();
-        apply(&mut doc, "leader.start_delay_s", toml::Value::Float(3.5)).unwrap();
-        apply(&mut doc, "robots.1.start.x_m", toml::Value::Float(-2.1)).unwrap();
-        apply(
-            &mut doc,
-            "controller.walk.low_level.kp_swing_n_per_m",
-            toml::Value::Float(2000.0),
-        )
-        .unwrap();
-        assert_eq!(doc["leader"]["start_delay_s"].as_float(), Some(3.5));
-        assert_eq!(doc["robots"][1]["start"]["x_m"].as_float(), Some(-2.1));
-        assert_eq!(doc["robots"][1]["start"]["y_m"].as_float(), Some(0.0));
-        assert_eq!(doc["robots"][0]["id"].as_integer(), Some(0));
-        assert_eq!(
-            doc["controller"]["walk"]["low_level"]["kp_swing_n_per_m"].as_float(),
-            Some(2000.0)
-        );
-        // A whole array entry can be replaced too.
-        apply(&mut doc, "robots.0", toml::Value::Table(toml::Table::new())).unwrap();
-        assert!(doc["robots"][0].as_table().unwrap().is_empty());
-        let err = apply(&mut doc, "robots.5.id", toml::Value::Integer(5)).unwrap_err();
-        assert!(format!("{err:#}").contains("no [5]"), "{err:#}");
-        let err = apply(&mut doc, "robots.first.id", toml::Value::Integer(5)).unwrap_err();
-        assert!(format!("{err:#}").contains("not an index"), "{err:#}");
-        let err = apply(&mut doc, "name.inner", toml::Value::Integer(5)).unwrap_err();
-        assert!(format!("{err:#}").contains("not a table"), "{err:#}");
     }
 
     #[test]
