@@ -112,19 +112,20 @@ pub fn falls(path: &Path, scenario: &Scenario, doc: &CampaignDoc) -> Result<()> 
     let h = (plot_h + chrome_h).clamp(360, 1600);
     let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
-    let seed_note = if layout.rocks.is_empty() {
-        String::new()
-    } else {
-        format!(
+    let seed_note = match (&scenario.terrain, layout.rocks.is_empty()) {
+        (Terrain::Flat, _) => "; flat ground".to_string(),
+        (_, true) => String::new(),
+        (_, false) => format!(
             "; rocks of scenario seed {} (a run with its own seed has its own)",
             scenario.seed
-        )
+        ),
     };
     let (clean, ran) = doc.rate();
     let title = format!(
-        "{}: {} falls in {ran} runs ({clean} clean){seed_note}",
+        "{}: {} fall{} in {ran} runs ({clean} clean){seed_note}",
         scenario.name,
-        falls.len()
+        falls.len(),
+        if falls.len() == 1 { "" } else { "s" }
     );
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
@@ -137,6 +138,7 @@ pub fn falls(path: &Path, scenario: &Scenario, doc: &CampaignDoc) -> Result<()> 
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
+        .light_line_style(RGBColor(244, 244, 244))
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(e)?;
@@ -203,11 +205,12 @@ pub fn falls(path: &Path, scenario: &Scenario, doc: &CampaignDoc) -> Result<()> 
                 .legend(move |(x, y)| Circle::new((x + 9, y), 6, c.stroke_width(2)));
             chart
                 .draw_series(mine.iter().map(|s| {
-                    Text::new(
-                        format!("robot {}", s.0),
-                        (s.2 .0, s.2 .1),
-                        ("sans-serif", 15).into_font(),
-                    )
+                    EmptyElement::at(s.2)
+                        + Text::new(
+                            format!("robot {}", s.0),
+                            (12, 2),
+                            ("sans-serif", 15).into_font(),
+                        )
                 }))
                 .map_err(e)?;
         }

@@ -158,3 +158,6 @@ pub fn run(args: &CampaignArgs, shutdown: &Shutdown) -> Result<CampaignDoc> {
     )?;
     Ok(doc)
 }
+
+#[cfg(test)]
+mod tests;
