@@ -208,3 +208,72 @@ fn the_map_shows_the_circuit_the_starts_and_every_fall() {
         .unwrap()
         .starts_with(b"\x89PNG"));
 }
+
+/// The `pacc` command lines of the shipped job files, with their shell variables filled in.
+fn job_file_commands(file: &str) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(shipped(file)).unwrap();
+    let joined = text.replace("\\\n", " ");
+    // A YAML folded scalar (`- >-`) continues on the lines indented below it.
+    let mut lines: Vec<String> = Vec::new();
+    let mut folding = false;
+    for l in joined.lines() {
+        let t = l.trim();
+        if folding && t.starts_with("--") {
+            lines.last_mut().unwrap().push_str(&format!(" {t}"));
+            continue;
+        }
+        folding = false;
+        if t.starts_with('#') {
+            continue;
+        }
+        let t = t.trim_start_matches("- ").trim_start_matches(">-").trim();
+        if t.contains("campaign") && (t.contains("pacc campaign") || t.contains("\"$PACC\"")) {
+            folding = true;
+            lines.push(t.to_string());
+        }
+    }
+    lines
+        .iter()
+        .map(|l| {
+            let l = l
+                .replace("\"$PACC\"", "pacc")
+                .replace("target/release/pacc", "pacc")
+                .replace("\"$CAMPAIGN\"", "deploy/campaigns/rr-rigid.toml")
+                .replace("$((SLURM_ARRAY_TASK_ID+1))/$SLURM_ARRAY_TASK_COUNT", "3/10")
+                .replace("$((JOB_COMPLETION_INDEX+1))/$SHARDS", "3/10")
+                .replace("$SLURM_ARRAY_TASK_ID", "2")
+                .replace("$JOB_COMPLETION_INDEX", "2")
+                .replace("\"$OUT", "\"shared/dir")
+                .replace('"', "");
+            l.split_whitespace().map(str::to_string).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn the_job_files_run_a_shard_and_merge_with_valid_command_lines() {
+    for file in ["slurm-array.sbatch", "k8s-indexed-job.yaml"] {
+        let cmds = job_file_commands(file);
+        let mut subcommands: Vec<&str> = cmds.iter().map(|c| c[1].as_str()).collect();
+        subcommands.sort_unstable();
+        assert_eq!(
+            subcommands,
+            ["campaign", "campaign-merge"],
+            "{file}: {cmds:?}"
+        );
+        for c in &cmds {
+            let cli = Cli::try_parse_from(c).unwrap_or_else(|e| panic!("{file}: {c:?}: {e}"));
+            if let crate::cli::Cmd::Campaign(a) = cli.command {
+                assert_eq!(
+                    a.shard,
+                    Some(Shard {
+                        index: 3,
+                        count: 10
+                    }),
+                    "{file}"
+                );
+                assert!(a.out.ends_with("shard-2"), "{file}: {}", a.out.display());
+            }
+        }
+    }
+}
