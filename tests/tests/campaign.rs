@@ -180,17 +180,17 @@ fn two_shards_merge_into_the_whole_campaign_with_the_draws_of_a_dry_run() {
             m["payload"]["min_clearance_m"]
         );
     }
-    let md = std::fs::read_to_string(merged.join("campaign.md")).expect("campaign.md");
+    let whole = std::fs::read_to_string(merged.join("campaign.md")).expect("campaign.md");
     let clean = runs.iter().filter(|r| r["success"] == true).count();
     assert!(
-        md.contains(&format!("{clean} of 4 clean (")) && md.contains("(Wilson)"),
-        "{md}"
+        whole.contains(&format!("{clean} of 4 clean (")) && whole.contains("(Wilson)"),
+        "{whole}"
     );
-    assert!(md.contains("4 of 4 runs present"), "{md}");
+    assert!(whole.contains("4 of 4 runs present"), "{whole}");
     assert_eq!(
-        md.lines().filter(|l| l.starts_with("| [00")).count(),
+        whole.lines().filter(|l| l.starts_with("| [00")).count(),
         4,
-        "{md}"
+        "{whole}"
     );
     let png = std::fs::read(merged.join("falls.png")).expect("falls.png");
     assert!(
@@ -208,5 +208,5 @@ fn two_shards_merge_into_the_whole_campaign_with_the_draws_of_a_dry_run() {
     assert_eq!(o.status.code(), Some(1));
     let md = std::fs::read_to_string(half.join("campaign.md")).expect("campaign.md");
     assert!(md.contains("2 of 4 runs present, missing: 1, 3"), "{md}");
-    println!("{md}\nwall time {:.0} s", t0.elapsed().as_secs_f64());
+    println!("{whole}\nwall time {:.0} s", t0.elapsed().as_secs_f64());
 }

@@ -169,6 +169,7 @@ impl CampaignDoc {
         let part = match (self.shard, self.merged_from.len()) {
             (Some(s), _) => format!(", shard {s}"),
             (None, 0) => String::new(),
+            (None, 1) => ", merged from 1 shard".to_string(),
             (None, n) => format!(", merged from {n} shards"),
         };
         let (clean, ran) = self.rate();
