@@ -1,5 +1,8 @@
-//! The gait's clock: the time since the gait started, and what the schedule says each leg does
-//! now and over the MPC's horizon.
+//! The gait's clock, and the feet that are late: a foot still in the air at its scheduled
+//! touch-down searches downwards for the ground (blind stepping) for at most `search_max_s`.
+//!
+//! The gait time is the time since the gait started: the gait lifts the next leg on schedule
+//! even while a foot is still searching.
 
 use crate::gait::{Gait, LegPhase};
 
@@ -11,17 +14,23 @@ pub struct GaitClock {
     t0: Option<f64>,
     /// The gait starts this long after the first tick.
     start_s: f64,
+    /// A late foot searches for at most this long (real time), then is taken as standing.
+    search_max_s: f64,
+    /// Per leg: the real time of its scheduled touch-down, while its foot is late.
+    late_since: [Option<f64>; 4],
     /// The last tick's real time and gait time.
     last: Option<(f64, f64)>,
 }
 
 impl GaitClock {
     /// A clock for `gait` that starts `start_s` after its first tick.
-    pub fn new(gait: Gait, start_s: f64) -> Self {
+    pub fn new(gait: Gait, start_s: f64, search_max_s: f64) -> Self {
         Self {
             gait,
             t0: None,
             start_s,
+            search_max_s,
+            late_since: [None; 4],
             last: None,
         }
     }
@@ -37,8 +46,9 @@ impl GaitClock {
     }
 
     /// Advances the clock to real time `t` (idempotent for the same `t`) and returns the gait
-    /// time.
-    pub fn advance(&mut self, t: f64) -> f64 {
+    /// time. `searching[leg]`: the leg's foot has not been on the ground since its lift-off and
+    /// is not in contact now (always false without blind stepping).
+    pub fn advance(&mut self, t: f64, searching: [bool; 4]) -> f64 {
         if let Some((tl, tg)) = self.last {
             if tl == t {
                 return tg;
@@ -46,6 +56,17 @@ impl GaitClock {
         }
         let t0 = *self.t0.get_or_insert(t + self.start_s);
         let tg = t - t0;
+        for (leg, searching) in searching.into_iter().enumerate() {
+            match self.gait.leg_phase(leg, tg) {
+                LegPhase::Swing { progress, .. } if progress < 0.5 => self.late_since[leg] = None,
+                _ if !searching => self.late_since[leg] = None,
+                LegPhase::Stance { remaining_s } if self.late_since[leg].is_none() => {
+                    let since_touch_down = self.gait.stance_s() - remaining_s;
+                    self.late_since[leg] = Some(t - since_touch_down);
+                }
+                _ => {}
+            }
+        }
         self.last = Some((t, tg));
         tg
     }
@@ -60,13 +81,24 @@ impl GaitClock {
         self.gait.leg_phase(leg, self.time())
     }
 
-    /// Contact flags δ of the `n` MPC stages of length `dt` from the last tick, each sampled at
-    /// the middle of its stage.
-    pub fn contact_plan(&self, dt: f64, n: usize) -> Vec<[bool; 4]> {
+    /// Per leg: how long (real time, at `t`) a late foot has been searching, while it may.
+    pub fn late(&self, t: f64) -> [Option<f64>; 4] {
+        self.late_since
+            .map(|s| s.map(|s| t - s).filter(|into| *into < self.search_max_s))
+    }
+
+    /// Contact flags δ of the `n` MPC stages of length `dt` from real time `t`, each sampled
+    /// at the middle of its stage. A late foot carries nothing until its search ends.
+    pub fn contact_plan(&self, t: f64, dt: f64, n: usize) -> Vec<[bool; 4]> {
+        let late = self.late(t);
         (0..n)
             .map(|k| {
                 let tk = self.time() + (k as f64 + 0.5) * dt;
-                std::array::from_fn(|leg| self.gait.in_stance(leg, tk))
+                std::array::from_fn(|leg| {
+                    let searching =
+                        late[leg].is_some_and(|into| (k as f64) * dt < self.search_max_s - into);
+                    self.gait.in_stance(leg, tk) && !searching
+                })
             })
             .collect()
     }
@@ -84,22 +116,52 @@ impl GaitClock {
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_gait_time_is_the_real_time_after_the_start_delay() {
-        let mut c = GaitClock::new(Gait::crawl(), 0.5);
-        assert_eq!(c.time(), -0.5);
-        assert_eq!(c.advance(1.0), -0.5);
-        assert_eq!(c.start(), Some(1.5));
-        assert_eq!(c.advance(2.0), 0.5);
-        // The same tick again changes nothing.
-        assert_eq!(c.advance(2.0), 0.5);
+    const TICK: f64 = 0.002;
+
+    /// Runs the crawl's clock from 0 to `until` with RL's foot searching (never finding the
+    /// ground) from its first scheduled touch-down at 0.6 s gait time; returns per tick
+    /// (t, gait time, FL in stance, RL late).
+    fn run(until: f64) -> Vec<(f64, f64, bool, bool)> {
+        let mut c = GaitClock::new(Gait::crawl(), 0.0, 0.5);
+        let mut out = Vec::new();
+        let mut rl_down = false;
+        let mut k = 0;
+        while (k as f64) * TICK < until {
+            let t = k as f64 * TICK;
+            // RL lifts at 0.2 s (searching from then on) and is taken as standing once its
+            // search ends; the other feet are on the ground whenever the schedule says stance.
+            let tg = c.advance(t, [false, false, !rl_down && t >= 0.2, false]);
+            if c.time() > 0.6 && c.late(t)[2].is_none() && c.gait().in_stance(2, tg) {
+                rl_down = true;
+            }
+            out.push((
+                t,
+                tg,
+                matches!(c.phase(0), LegPhase::Stance { .. }),
+                c.late(t)[2].is_some(),
+            ));
+            k += 1;
+        }
+        out
     }
 
     #[test]
-    fn the_plan_samples_the_schedule_at_stage_middles() {
-        let mut c = GaitClock::new(Gait::crawl(), 0.0);
-        c.advance(0.0);
-        let plan = c.contact_plan(0.04, 15);
+    fn the_front_leg_lifts_on_schedule_while_the_hind_foot_searches() {
+        let ticks = run(1.0);
+        let both = ticks
+            .iter()
+            .filter(|(_, _, fl_stance, rl_late)| !fl_stance && *rl_late)
+            .count();
+        assert!(both > 100, "FL swinging while RL is late on {both} ticks");
+        // The gait time is the real time.
+        assert!(ticks.iter().all(|(t, tg, ..)| (t - tg).abs() < 1e-12));
+    }
+
+    #[test]
+    fn without_a_late_foot_the_plan_samples_the_schedule_at_stage_middles() {
+        let mut c = GaitClock::new(Gait::crawl(), 0.0, 0.5);
+        c.advance(0.0, [false; 4]);
+        let plan = c.contact_plan(0.0, 0.04, 15);
         assert_eq!(plan.len(), 15);
         assert!(plan[0].iter().all(|s| *s));
         // RL lifts off at 0.2 s and lands at 0.6 s: stages centred in (0.2, 0.6) are swing.

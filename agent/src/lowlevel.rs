@@ -41,15 +41,13 @@ pub fn swing_torques(
 /// top, the knee above the hip, and the foot never comes down.
 fn thigh_guard(est: &Estimate, leg: usize, gains: &LowLevelGains) -> Vector3<f64> {
     let (q, dq) = (est.q[leg][1], est.dq[leg][1]);
-    let guard = gains.swing_thigh_guard_rad;
-    if q > guard {
-        Vector3::new(
+    match gains.swing_thigh_guard_rad {
+        Some(guard) if q > guard => Vector3::new(
             0.0,
             -THIGH_GUARD_NM_PER_RAD * (q - guard) - THIGH_GUARD_NM_S_PER_RAD * dq.max(0.0),
             0.0,
-        )
-    } else {
-        Vector3::zeros()
+        ),
+        _ => Vector3::zeros(),
     }
 }
 
@@ -85,7 +83,7 @@ mod tests {
         let robot = RobotDescription::aliengo();
         let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
         let kin = LegKinematics::new(&robot);
-        let guard = |q1: f64, dq1: f64, angle: f64| {
+        let guard = |q1: f64, dq1: f64, angle: Option<f64>| {
             let mut frame = upright_frame(0.0, [0.0, q1, -2.7]);
             frame.leg_dq_rad_s[1] = dq1;
             let est = estimate_at(
@@ -101,14 +99,14 @@ mod tests {
             };
             thigh_guard(&est, 0, &gains)
         };
-        assert_eq!(guard(2.8, 10.0, 2.9), Vector3::zeros());
-        assert_eq!(guard(2.5, 10.0, 2.6), Vector3::zeros());
-        let t = guard(2.8, 10.0, 2.6);
+        assert_eq!(guard(2.8, 10.0, None), Vector3::zeros());
+        assert_eq!(guard(2.5, 10.0, Some(2.6)), Vector3::zeros());
+        let t = guard(2.8, 10.0, Some(2.6));
         assert!(
             (t - Vector3::new(0.0, -40.0 * 0.2 - 2.0 * 10.0, 0.0)).norm() < 1e-9,
             "{t}"
         );
-        let t = guard(2.8, -3.0, 2.6);
+        let t = guard(2.8, -3.0, Some(2.6));
         assert!(
             (t - Vector3::new(0.0, -40.0 * 0.2, 0.0)).norm() < 1e-9,
             "{t}"

@@ -3,6 +3,7 @@
 
 use crate::kinematics::LegKinematics;
 use nalgebra::{Matrix3, Vector3};
+use pacc_protocol::controller::SupportModel;
 use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
 
@@ -16,15 +17,12 @@ pub struct BodyModel {
     /// Inertia about the CoM in the trunk frame (the MPC's I).
     pub inertia_b: Matrix3<f64>,
     /// Home foot positions relative to the CoM in the trunk frame, p_c of eq. (1): the home
-    /// pose's feet, their centre moved onto the CoM. A support polygon centred ahead of the CoM
-    /// makes the crawl walk faster than commanded (with the arm at the back, 18 %).
+    /// pose's feet, centred on the trunk origin or (`SupportModel::Centred`) on the CoM.
     pub home_feet_b: [Vector3<f64>; 4],
     /// Hip (first leg joint) positions in the trunk frame, from the trunk origin.
     pub hips_b: [Vector3<f64>; 4],
     /// Torque limits per leg joint (hip, thigh, calf).
     pub torque_limit_nm: [f64; 3],
-    /// The shortest hip-to-foot distance a leg reaches, with its knee folded to the joint limit.
-    pub folded_leg_m: f64,
     /// Mass of thigh + calf, for swing-leg gravity compensation.
     pub leg_swing_mass_kg: f64,
     /// Friction coefficient of the friction pyramid.
@@ -34,16 +32,33 @@ pub struct BodyModel {
 }
 
 impl BodyModel {
-    /// The model of `robot` with `arm` mounted at `mount`.
+    /// The model of `robot` with `arm` mounted at `mount` ([`SupportModel::Legacy`]).
     pub fn new(robot: &RobotDescription, arm: &ArmDescription, mount: ArmMount) -> Self {
+        Self::with_support(robot, arm, mount, SupportModel::Legacy)
+    }
+
+    /// The model of `robot` with `arm` mounted at `mount`, its CoM and home footholds as
+    /// `support` says.
+    pub fn with_support(
+        robot: &RobotDescription,
+        arm: &ArmDescription,
+        mount: ArmMount,
+        support: SupportModel,
+    ) -> Self {
         let kin = LegKinematics::new(robot);
         let mut m = robot.trunk.mass_kg;
         let mut mc = Vector3::from(robot.trunk.com_m) * robot.trunk.mass_kg;
         let q = robot.home_q_rad;
         for leg in 0..4 {
-            // Each link's own CoM, as the simulator's bodies place it.
-            let ([hip_com, thigh_com, calf_com], _) =
+            let [_, thigh_origin, knee, foot] = kin.joint_positions(leg, q);
+            let ([hip_com, link_thigh, link_calf], _) =
                 kin.link_coms(leg, q, [&robot.hip, &robot.thigh, &robot.calf]);
+            let (thigh_com, calf_com) = match support {
+                // Thigh and calf centres approximated halfway along each segment.
+                SupportModel::Legacy => ((thigh_origin + knee) * 0.5, (knee + foot) * 0.5),
+                // Each link's own CoM, as the simulator's bodies place it.
+                SupportModel::Centred => (link_thigh, link_calf),
+            };
             m += robot.hip.mass_kg + robot.thigh.mass_kg + robot.calf.mass_kg;
             mc += hip_com * robot.hip.mass_kg
                 + thigh_com * robot.thigh.mass_kg
@@ -62,8 +77,12 @@ impl BodyModel {
             mc += c * *mass;
         }
         let com = mc / m;
-        // Eq. (1)'s home footholds: the home pose's feet, centred on the CoM.
-        let centre = Vector3::new(0.0, 0.0, com.z);
+        // Eq. (1)'s home footholds: the home pose's feet relative to the CoM, spread around the
+        // trunk origin (legacy) or centred on the CoM.
+        let centre = match support {
+            SupportModel::Legacy => com,
+            SupportModel::Centred => Vector3::new(0.0, 0.0, com.z),
+        };
         let home_feet_b =
             std::array::from_fn(|leg| kin.foot_position(leg, robot.home_q_rad) - centre);
         let i = robot.mpc_inertia_kg_m2;
@@ -76,11 +95,6 @@ impl BodyModel {
             home_feet_b,
             hips_b: std::array::from_fn(|leg| kin.hip_position(leg)),
             torque_limit_nm: robot.torque_limit_nm,
-            folded_leg_m: {
-                let (l1, l2) = (robot.thigh_length_m, robot.calf_length_m);
-                let knee = robot.joint_range_rad[2][0];
-                (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * knee.cos()).sqrt()
-            },
             leg_swing_mass_kg: robot.thigh.mass_kg + robot.calf.mass_kg,
             mu: robot.controller_friction,
             foot_radius_m: robot.foot_radius_m,
@@ -108,14 +122,15 @@ mod tests {
         assert!(front.com_offset_b.x.abs() < 0.06 && front.com_offset_b.z.abs() < 0.05);
     }
 
-    /// Eq. (1)'s home footholds keep the hips' spread but are centred on the CoM, for either mount (the CoM is ≈ 2 cm off the trunk origin either way).
+    /// With `SupportModel::Centred`, eq. (1)'s home footholds keep the hips' spread but are
+    /// centred on the CoM, for either mount (the CoM is ≈ 2 cm off the trunk origin either way).
     #[test]
     fn home_footholds_are_centred_on_the_com() {
         let r = RobotDescription::aliengo();
         let a = ArmDescription::pacc();
         let kin = LegKinematics::new(&r);
         for mount in [ArmMount::Front, ArmMount::Back] {
-            let m = BodyModel::new(&r, &a, mount);
+            let m = BodyModel::with_support(&r, &a, mount, SupportModel::Centred);
             assert!(m.com_offset_b.x.abs() > 0.01, "{}", m.com_offset_b);
             let centroid = m.home_feet_b.iter().fold(Vector3::zeros(), |s, f| s + f) / 4.0;
             assert!(centroid.xy().norm() < 1e-9, "{mount:?}: {centroid}");

@@ -144,7 +144,12 @@ impl Agent {
             .robot_spec(id.0)
             .ok_or(AgentError::UnknownRobot(id))?;
         let c = &scenario.controller;
-        let model = BodyModel::new(&scenario.robot, &scenario.arm, spec.arm_mount);
+        let model = BodyModel::with_support(
+            &scenario.robot,
+            &scenario.arm,
+            spec.arm_mount,
+            c.walk.support,
+        );
         let stand = StandController::new(
             &scenario.robot,
             &scenario.arm,
@@ -257,7 +262,7 @@ impl Agent {
     /// (None for the stand controller). The supervisor picks the [`Drive`] from that.
     pub fn prepare(&mut self, frame: &SensorFrame) -> Prepared {
         let scheduled = match &self.controller {
-            Controller::Walk(l, _) => l.stance_left_s(),
+            Controller::Walk(l, _) => l.stance_left_s(frame.sim_time_s),
             Controller::Stand(_) => [Some(f64::INFINITY); 4],
         };
         let est: Estimate = self.estimator.update(frame, scheduled);
@@ -357,6 +362,7 @@ impl Agent {
                 mpc_status: self.last_status.to_string(),
                 stance: walk_diag.as_ref().map_or([true; 4], |d| d.stance),
                 foot_contact: est.contact,
+                late_feet: walk_diag.as_ref().map_or([false; 4], |d| d.late),
                 normal_force_n: walk_diag.as_ref().map(|d| d.normal_force_n),
                 mpc_zmp_slack_m: walk_diag.as_ref().and_then(|d| d.plan_zmp_slack_m),
                 clipped_joints: walk_diag.as_ref().map_or(0, |d| d.clipped_joints),

@@ -158,6 +158,7 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         mpc_status: String::new(),
         stance: [true; 4],
         foot_contact: [true; 4],
+        late_feet: [false; 4],
         normal_force_n: None,
         mpc_zmp_slack_m: None,
         clipped_joints: 0,

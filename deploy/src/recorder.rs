@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 /// Header of `robot-<id>-telemetry.csv`. The `est_*` cells are the agent's state estimate, the
 /// `true_*` cells the simulator's truth of the same tick (empty when it did not arrive).
 pub const TELEMETRY_HEADER: &str =
-    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,est_x,est_y,est_z,est_vx,est_vy,est_vz,est_yaw,true_x,true_y,true_z,true_vx,true_vy,true_vz,true_roll,true_pitch,true_yaw,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,normal_force_n,mpc_zmp_slack_m,clipped_joints,fl_fx_n,fl_fy_n,fl_fz_n,fr_fx_n,fr_fy_n,fr_fz_n,rl_fx_n,rl_fy_n,rl_fz_n,rr_fx_n,rr_fy_n,rr_fz_n,fl_target_x_m,fl_target_y_m,fl_target_z_m,fr_target_x_m,fr_target_y_m,fr_target_z_m,rl_target_x_m,rl_target_y_m,rl_target_z_m,rr_target_x_m,rr_target_y_m,rr_target_z_m,fl_hip_q_rad,fl_thigh_q_rad,fl_knee_q_rad,fr_hip_q_rad,fr_thigh_q_rad,fr_knee_q_rad,rl_hip_q_rad,rl_thigh_q_rad,rl_knee_q_rad,rr_hip_q_rad,rr_thigh_q_rad,rr_knee_q_rad,fl_hip_dq_rad_s,fl_thigh_dq_rad_s,fl_knee_dq_rad_s,fr_hip_dq_rad_s,fr_thigh_dq_rad_s,fr_knee_dq_rad_s,rl_hip_dq_rad_s,rl_thigh_dq_rad_s,rl_knee_dq_rad_s,rr_hip_dq_rad_s,rr_thigh_dq_rad_s,rr_knee_dq_rad_s,fl_hip_tau_nm,fl_thigh_tau_nm,fl_knee_tau_nm,fr_hip_tau_nm,fr_thigh_tau_nm,fr_knee_tau_nm,rl_hip_tau_nm,rl_thigh_tau_nm,rl_knee_tau_nm,rr_hip_tau_nm,rr_thigh_tau_nm,rr_knee_tau_nm";
+    "tick,sim_time_s,controller,cmd_vx_m_s,cmd_vy_m_s,cmd_yaw_rate_rad_s,est_x,est_y,est_z,est_vx,est_vy,est_vz,est_yaw,true_x,true_y,true_z,true_vx,true_vy,true_vz,true_roll,true_pitch,true_yaw,zmp_margin_m,zmp_x_m,zmp_y_m,stance_fl,stance_fr,stance_rl,stance_rr,contact_fl,contact_fr,contact_rl,contact_rr,com_x_m,com_y_m,yaw_rad,fl_x_m,fl_y_m,fl_z_m,fr_x_m,fr_y_m,fr_z_m,rl_x_m,rl_y_m,rl_z_m,rr_x_m,rr_y_m,rr_z_m,arm_fx_n,arm_fy_n,arm_fz_n,arm_mx_nm,arm_my_nm,arm_mz_nm,force_longitudinal_n,moment_sagittal_nm,theta_rad,psi_rad,mpc_status,late_fl,late_fr,late_rl,late_rr,normal_force_n,mpc_zmp_slack_m,clipped_joints,fl_fx_n,fl_fy_n,fl_fz_n,fr_fx_n,fr_fy_n,fr_fz_n,rl_fx_n,rl_fy_n,rl_fz_n,rr_fx_n,rr_fy_n,rr_fz_n,fl_target_x_m,fl_target_y_m,fl_target_z_m,fr_target_x_m,fr_target_y_m,fr_target_z_m,rl_target_x_m,rl_target_y_m,rl_target_z_m,rr_target_x_m,rr_target_y_m,rr_target_z_m,fl_hip_q_rad,fl_thigh_q_rad,fl_knee_q_rad,fr_hip_q_rad,fr_thigh_q_rad,fr_knee_q_rad,rl_hip_q_rad,rl_thigh_q_rad,rl_knee_q_rad,rr_hip_q_rad,rr_thigh_q_rad,rr_knee_q_rad,fl_hip_dq_rad_s,fl_thigh_dq_rad_s,fl_knee_dq_rad_s,fr_hip_dq_rad_s,fr_thigh_dq_rad_s,fr_knee_dq_rad_s,rl_hip_dq_rad_s,rl_thigh_dq_rad_s,rl_knee_dq_rad_s,rr_hip_dq_rad_s,rr_thigh_dq_rad_s,rr_knee_dq_rad_s,fl_hip_tau_nm,fl_thigh_tau_nm,fl_knee_tau_nm,fr_hip_tau_nm,fr_thigh_tau_nm,fr_knee_tau_nm,rl_hip_tau_nm,rl_thigh_tau_nm,rl_knee_tau_nm,rr_hip_tau_nm,rr_thigh_tau_nm,rr_knee_tau_nm";
 /// Header of `robot-<id>-ground-truth.csv`.
 pub const GROUND_TRUTH_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,vx_m_s,vy_m_s,vz_m_s,hook_fx_n,hook_fy_n,hook_fz_n";
@@ -153,8 +153,13 @@ fn telemetry_row(t: &Telemetry, g: Option<&GroundTruth>) -> String {
         t.guidance_theta_psi_rad[1],
         t.mpc_status
     );
+    let late = t.late_feet.map(u8::from);
     let row = format!(
-        "{row},{},{},{}",
+        "{row},{},{},{},{},{},{},{}",
+        late[0],
+        late[1],
+        late[2],
+        late[3],
         opt(t.normal_force_n),
         opt(t.mpc_zmp_slack_m),
         t.clipped_joints

@@ -23,6 +23,7 @@ pub(crate) fn telemetry(tick: u64) -> Telemetry {
         mpc_status: "solved".into(),
         stance: [true, false, true, true],
         foot_contact: [true, false, false, true],
+        late_feet: [false, false, true, false],
         normal_force_n: Some(281.5),
         mpc_zmp_slack_m: None,
         clipped_joints: 2,
@@ -98,6 +99,7 @@ fn telemetry_rows_have_the_header_columns_with_the_feet_contacts_forces_targets_
         assert_eq!(col(row, "contact_fl"), "1");
         assert_eq!(col(row, "contact_rl"), "0");
         assert_eq!(col(row, "stance_fr"), "0");
+        assert_eq!(col(row, "late_rl"), "1");
         assert_eq!(col(row, "clipped_joints"), "2");
         assert_eq!(col(row, "fl_fx_n"), "-2.5");
         assert_eq!(col(row, "fr_fz_n"), "0");

@@ -54,11 +54,13 @@ fn foot_positions_and_jacobians_match_mujoco() {
 
 /// The agent's body model (the CoM offset in the trunk frame, which the MPC balances and the
 /// footholds are placed around) against MuJoCo's whole-robot centre of mass, with the legs at
-/// the home pose and the arm at its zero position, for an arm at the front and at the back,
-/// within 1 mm.
+/// the home pose and the arm at its zero position, for an arm at the front and at the back:
+/// `SupportModel::Centred` (each link's own CoM) within 1 mm, the legacy model (leg links at
+/// mid-segment) within 1 cm.
 #[test]
 fn body_model_centre_of_mass_matches_mujoco_for_either_arm_mount() {
     use pacc_agent::model::BodyModel;
+    use pacc_protocol::controller::SupportModel;
     use pacc_protocol::scenario::ArmMount;
     for (mount, name) in [(ArmMount::Front, "front"), (ArmMount::Back, "back")] {
         let scenario = Scenario::from_toml(&format!(
@@ -69,13 +71,15 @@ fn body_model_centre_of_mass_matches_mujoco_for_either_arm_mount() {
         let home: [f64; 12] = std::array::from_fn(|j| scenario.robot.home_q_rad[j % 3]);
         world.set_configuration(0, [0.0, 0.0, 0.6], [1.0, 0.0, 0.0, 0.0], &home);
         let mj = Vector3::from(world.robot_com(0)) - Vector3::new(0.0, 0.0, 0.6);
-        let model = BodyModel::new(&scenario.robot, &scenario.arm, mount);
-        let err = (model.com_offset_b - mj).norm();
-        println!("{name} mount: CoM error {:.1} mm", err * 1e3);
-        assert!(
-            err < 1e-3,
-            "{name} mount: model CoM {} vs MuJoCo {mj}",
-            model.com_offset_b
-        );
+        for (support, tol) in [(SupportModel::Centred, 1e-3), (SupportModel::Legacy, 1e-2)] {
+            let model = BodyModel::with_support(&scenario.robot, &scenario.arm, mount, support);
+            let err = (model.com_offset_b - mj).norm();
+            println!("{name} mount, {support:?}: CoM error {:.1} mm", err * 1e3);
+            assert!(
+                err < tol,
+                "{name} mount, {support:?}: model CoM {} vs MuJoCo {mj}",
+                model.com_offset_b
+            );
+        }
     }
 }

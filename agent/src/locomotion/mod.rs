@@ -1,13 +1,15 @@
 //! The walking controller of one robot: gait, footholds, MPC input, and the low-level torques
 //! of every control tick from the latest MPC plan. Time is passed in; nothing here blocks.
 //!
-//! One idea per module: the command shaping (`command`), the MPC problem of one solve
-//! (`mpc_input`), and the ZMP of eq. (15) with its margin (`zmp`); [`Locomotion::torques`] ties them together every tick.
+//! One idea per module: the command shaping (`command`), the touch-down tracking of blind
+//! stepping (`touchdown`), the MPC problem of one solve (`mpc_input`), and the ZMP of eq. (15)
+//! with its margin (`zmp`); [`Locomotion::torques`] ties them together every tick.
 
 mod command;
 mod mpc_input;
 #[cfg(test)]
 mod tests;
+mod touchdown;
 mod zmp;
 
 pub use zmp::polygon_margin;
@@ -25,9 +27,10 @@ use crate::swing::swing_point;
 use crate::terrain::{GroundPlane, TerrainEstimate};
 use command::CommandShaper;
 use nalgebra::{Vector2, Vector3};
-use pacc_protocol::controller::MpcKind;
 pub use pacc_protocol::controller::{GaitKind, WalkSettings};
+use pacc_protocol::controller::{MpcKind, SupportModel};
 use pacc_protocol::robot::leg_sign_y;
+use touchdown::{TouchDowns, LATE_SEARCH_MAX_S};
 
 /// Per-tick diagnostics of the walking controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +41,9 @@ pub struct WalkDiag {
     pub zmp_margin_m: Option<f64>,
     /// Legs in stance by the schedule.
     pub stance: [bool; 4],
+    /// Legs due down by the schedule whose foot is still searching for the ground (late
+    /// touch-down): the MPC plans them as swing legs.
+    pub late: [bool; 4],
     /// Total normal force the stance legs are commanded (from the plan, before the torque clip).
     pub normal_force_n: f64,
     /// ZMP slack of the installed plan at its current stage (None: no plan, or the stage has no
@@ -46,7 +52,8 @@ pub struct WalkDiag {
     /// How many joints had their commanded torque clipped this tick (of 12).
     pub clipped_joints: u8,
     /// Each leg's swing target in the world: the current one for a leg in swing, the last
-    /// one for a leg in stance (zero before its first swing).
+    /// one for a leg in stance (with the touch-down search's depth; zero before its first
+    /// swing).
     pub swing_target: [Vector3<f64>; 4],
 }
 
@@ -64,12 +71,10 @@ pub struct Locomotion {
     mpc: MpcKind,
     /// The ground plane from the feet's last contacts.
     terrain: TerrainEstimate,
-    /// Per leg: the last ground contact (stance position or lift-off).
+    /// Per leg: the last ground contact (stance position, lift-off or early touch-down).
     contact_pts: Option<[Vector3<f64>; 4]>,
-    /// Per leg: the foot has been in stance since the first half of its last swing.
-    landed: [bool; 4],
-    /// Per leg: the last swing target.
-    swing_target: [Vector3<f64>; 4],
+    /// Per leg: early and late touch-down, the stumble reflex, the last swing target.
+    touch: TouchDowns,
 }
 
 /// A hind foot lifting off this much higher than the front foot on its side steps down…
@@ -78,9 +83,6 @@ const STEP_DOWN_M: f64 = 0.05;
 const SWING_HIP_CLEARANCE_M: f64 = 0.12;
 /// …but the swing rises at least this high.
 const MIN_SWING_HEIGHT_M: f64 = 0.05;
-/// Any other apex stays this much farther from its hip than the folded leg reaches: asked for
-/// more, the knee meets its limit and the Cartesian swing PD flings the hip sideways.
-const FOLD_MARGIN_M: f64 = 0.02;
 
 impl Locomotion {
     /// A walking controller for `model`, with the PACC or the plain MPC (`mpc`).
@@ -90,7 +92,7 @@ impl Locomotion {
             GaitKind::Trot => Gait::trot(),
         };
         Self {
-            clock: GaitClock::new(gait, settings.gait_start_s),
+            clock: GaitClock::new(gait, settings.gait_start_s, LATE_SEARCH_MAX_S),
             model,
             settings,
             lift_off: [Vector3::zeros(); 4],
@@ -99,8 +101,7 @@ impl Locomotion {
             mpc,
             terrain: TerrainEstimate::default(),
             contact_pts: None,
-            landed: [true; 4],
-            swing_target: [Vector3::zeros(); 4],
+            touch: TouchDowns::default(),
         }
     }
 
@@ -111,9 +112,9 @@ impl Locomotion {
 
     /// Eq. (2): Δp_a, the support-polygon correction for the force at the hook, in the
     /// horizontal frame (zero in the plain MPC or without an estimate). The hook's x, y are taken
-    /// from the CoM, its height from the ground under it, `ground`: eq. (2) is eq. (15)'s static
-    /// ZMP shift, whose lever is the height above the ground (the paper's H frame would take it
-    /// from the CoM, which leaves a carrying leader's polygon 4 cm ahead of its ZMP).
+    /// from the CoM; its height from the CoM (`SupportModel::Legacy`) or from the ground under
+    /// it, `ground` (`SupportModel::Centred`): the frame of eq. (15), of which eq. (2) is the
+    /// static ZMP shift, the hook force's lever about the ground being its height above it.
     pub fn delta_pa(&self, est: &Estimate, arm: Option<&ArmWrench>, ground: f64) -> Vector2<f64> {
         let Some(w) = arm.filter(|_| self.pacc()) else {
             return Vector2::zeros();
@@ -121,7 +122,9 @@ impl Locomotion {
         let rt = rot_z(est.rpy.z).transpose();
         let f = rt * w.f_world;
         let mut p = rt * (w.tip_world - est.com);
-        p.z = w.tip_world.z - ground;
+        if self.settings.support == SupportModel::Centred {
+            p.z = w.tip_world.z - ground;
+        }
         let den = self.model.mass_kg * GRAVITY_M_S2 - f.z;
         if den < 1.0 {
             return Vector2::zeros();
@@ -162,15 +165,26 @@ impl Locomotion {
         }
     }
 
+    /// Advances the gait clock to `t` (once per tick) and returns the gait time.
+    fn advance_clock(&mut self, est: &Estimate, t: f64) -> f64 {
+        let blind_steps = self.settings.touchdown.searches();
+        let searching =
+            std::array::from_fn(|leg| blind_steps && !self.touch.touched[leg] && !est.contact[leg]);
+        self.clock.advance(t, searching)
+    }
+
     fn gait(&self) -> &Gait {
         self.clock.gait()
     }
 
-    /// Per leg, by the phase of the last tick: how long the gait keeps it on the ground (None:
-    /// in swing). The state estimator's contact schedule.
-    pub fn stance_left_s(&self) -> [Option<f64>; 4] {
+    /// Per leg at real time `t`, by the phase of the last tick: how long the gait keeps it on
+    /// the ground (None: in swing; a foot searching for the ground counts as on it until its
+    /// schedule lifts it again). The state estimator's contact schedule.
+    pub fn stance_left_s(&self, t: f64) -> [Option<f64>; 4] {
+        let late = self.clock.late(t);
         std::array::from_fn(|l| match self.clock.phase(l) {
             LegPhase::Stance { remaining_s } => Some(remaining_s),
+            LegPhase::Swing { .. } if late[l].is_some() => Some(self.gait().stance_s()),
             LegPhase::Swing { .. } => None,
         })
     }
@@ -218,29 +232,28 @@ impl Locomotion {
         }
     }
 
-    /// The swing height for `leg` towards `target`: the settings' height, with its apex kept
-    /// within reach of the hip (the folded leg's length plus `FOLD_MARGIN_M` below it). A hind
-    /// foot that steps down (the front foot on its side stands more than `STEP_DOWN_M` lower than
-    /// it lifted off) keeps `SWING_HIP_CLEARANCE_M` below its hip: the trunk is pitched down over
-    /// such a step, and a higher apex folds the leg so that the foot misses its touch-down.
+    /// The swing height for `leg` towards `target`: the settings' height, except for a hind foot
+    /// that steps down (the front foot on its side stands more than `STEP_DOWN_M` lower than it
+    /// lifted off): its apex stays `SWING_HIP_CLEARANCE_M` below its hip. The trunk is pitched
+    /// down over such a step, and the full height would fold the leg against the knee limit so
+    /// that the foot misses its touch-down. Front feet lead over unknown ground: always the full
+    /// height.
     fn swing_height(&self, est: &Estimate, leg: usize, target: &Vector3<f64>) -> f64 {
-        let steps_down = match leg {
-            2 | 3 => self
-                .contact_pts
-                .is_some_and(|c| self.lift_off[leg].z - c[leg - 2].z > STEP_DOWN_M),
-            _ => false,
+        let front = match leg {
+            2 | 3 => leg - 2,
+            _ => return self.settings.swing_height_m,
         };
-        // Every apex stays within the folded leg's reach of its hip.
-        let clearance = if steps_down {
-            SWING_HIP_CLEARANCE_M
-        } else {
-            self.model.folded_leg_m + FOLD_MARGIN_M
-        };
+        let steps_down = self
+            .contact_pts
+            .is_some_and(|c| self.lift_off[leg].z - c[front].z > STEP_DOWN_M);
+        if !steps_down {
+            return self.settings.swing_height_m;
+        }
         let hip_z = (est.base_pos + est.rot * self.model.hips_b[leg]).z;
         let top = self.lift_off[leg].z.max(target.z);
         self.settings
             .swing_height_m
-            .min(hip_z - clearance - top)
+            .min(hip_z - SWING_HIP_CLEARANCE_M - top)
             .max(MIN_SWING_HEIGHT_M.min(self.settings.swing_height_m))
     }
 
@@ -266,7 +279,9 @@ impl Locomotion {
     fn update_terrain(&mut self, est: &Estimate, t: f64, stance: &[bool; 4]) {
         let pts = self.contact_pts.get_or_insert(est.feet_w);
         for leg in 0..4 {
-            if stance[leg] && self.landed[leg] {
+            if let Some(p) = self.touch.early_touch[leg] {
+                pts[leg] = p;
+            } else if stance[leg] && self.touch.touched[leg] {
                 // On the ground.
                 pts[leg] = est.feet_w[leg];
             }
@@ -313,8 +328,8 @@ impl Locomotion {
     }
 
     /// Joint torques for this tick, tracking `cmd`, with diagnostics: the gait clock and the
-    /// ground first, then per leg its stance force (from the plan) or swing, then the torque
-    /// clip and the ZMP of eq. (15).
+    /// ground first, then per leg its stance force (from the plan), late search or swing, then
+    /// the torque clip and the ZMP of eq. (15).
     pub fn torques(
         &mut self,
         est: &Estimate,
@@ -323,10 +338,13 @@ impl Locomotion {
         arm: Option<&ArmWrench>,
     ) -> ([f64; 12], WalkDiag) {
         let cmd = self.command.smooth(&self.settings, t, cmd);
-        self.clock.advance(t);
+        self.advance_clock(est, t);
         let phases: [LegPhase; 4] = std::array::from_fn(|l| self.clock.phase(l));
-        let stance: [bool; 4] =
-            std::array::from_fn(|l| matches!(phases[l], LegPhase::Stance { .. }));
+        let late = self.clock.late(t);
+        // Stance by the schedule: a late foot is due down.
+        let stance: [bool; 4] = std::array::from_fn(|l| {
+            late[l].is_some() || matches!(phases[l], LegPhase::Stance { .. })
+        });
         let n_stance = stance.iter().filter(|s| **s).count().max(1) as f64;
         self.update_terrain(est, t, &stance);
         let ground = self.ground(est, &stance).height_at(est.com.xy());
@@ -336,9 +354,14 @@ impl Locomotion {
         let mut tau = [0.0; 12];
         let mut f_sum = Vector3::zeros();
         for leg in 0..4 {
-            let torque = match phases[leg] {
-                LegPhase::Stance { .. } => {
-                    self.landed[leg] = true;
+            let torque = match (phases[leg], late[leg]) {
+                (_, Some(into)) => {
+                    // Late touch-down: keep lowering the foot until it finds the ground.
+                    let (p, v) = self.touch.late_reference(leg, into);
+                    self.swing_leg(est, leg, &p, &v)
+                }
+                (LegPhase::Stance { .. }, None) => {
+                    self.touch.stance(leg);
                     let nominal =
                         Vector3::new(0.0, 0.0, self.model.mass_kg * GRAVITY_M_S2 / n_stance);
                     let f = plan.force[leg].unwrap_or(nominal);
@@ -346,13 +369,13 @@ impl Locomotion {
                     f_sum += f;
                     stance_torques(est, leg, &f)
                 }
-                LegPhase::Swing {
-                    progress,
-                    remaining_s,
-                } => {
-                    if progress < 0.5 {
-                        self.landed[leg] = false;
-                    }
+                (
+                    LegPhase::Swing {
+                        progress,
+                        remaining_s,
+                    },
+                    None,
+                ) => {
                     let planned = plan.foothold.and_then(|f| f[leg]);
                     let (p, v) = self.swing_reference(
                         est,
@@ -377,10 +400,11 @@ impl Locomotion {
             zmp,
             zmp_margin_m: polygon_margin(&zmp, &est.feet_w, &stance),
             stance,
+            late: late.map(|l| l.is_some()),
             normal_force_n: f_sum.z,
             plan_zmp_slack_m: plan.zmp_slack_m,
             clipped_joints: clipped.iter().filter(|c| **c).count() as u8,
-            swing_target: self.swing_target,
+            swing_target: self.touch.swing_target,
         };
         (tau, diag)
     }
@@ -406,7 +430,8 @@ impl Locomotion {
     }
 
     /// The foot reference of `leg` in swing (`progress`, `remaining_s` to its touch-down): the
-    /// spline towards the plan's foothold (else eq. (1)–(4)'s, from `dpa` and `vel_z`).
+    /// spline towards the plan's foothold (else eq. (1)–(4)'s, from `dpa` and `vel_z`), lowered
+    /// by the touch-down search, then the touch-down tracking's early touch-down or stumble.
     fn swing_reference(
         &mut self,
         est: &Estimate,
@@ -422,16 +447,26 @@ impl Locomotion {
             est.rpy.z,
             remaining_s,
         );
-        let target = planned.unwrap_or(heuristic);
-        self.swing_target[leg] = target;
+        let mut target = planned.unwrap_or(heuristic);
+        target.z -= self.settings.touchdown.depth_m();
+        self.touch.swing_target[leg] = target;
         let height = self.swing_height(est, leg, &target);
-        swing_point(
+        let nominal = swing_point(
             self.lift_off[leg],
             target,
             height,
             self.settings.swing_xy_delay,
             progress,
             self.gait().swing_s(),
+        );
+        self.touch.swing_reference(
+            leg,
+            progress,
+            self.settings.touchdown.searches(),
+            est.contact[leg],
+            &self.lift_off[leg],
+            nominal,
+            est.feet_w[leg],
         )
     }
 }

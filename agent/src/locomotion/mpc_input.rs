@@ -22,11 +22,15 @@ impl Locomotion {
     ) -> MpcInput {
         let cmd = self.command.smooth(&self.settings, t, cmd);
         let (pose, _) = self.command.reference_pose(&self.settings, est, t, cmd);
-        let tg = self.clock.advance(t);
+        let tg = self.advance_clock(est, t);
         let s = &self.settings.mpc;
         let (n, dt) = (s.horizon, s.dt_s);
-        let contacts = self.clock.contact_plan(dt, n);
-        let stance_now: [bool; 4] = std::array::from_fn(|l| self.gait().in_stance(l, tg));
+        // A late foot carries nothing until it finds the ground (at the latest when its search
+        // ends).
+        let contacts = self.clock.contact_plan(t, dt, n);
+        let late = self.clock.late(t);
+        let stance_now: [bool; 4] =
+            std::array::from_fn(|l| self.gait().in_stance(l, tg) && late[l].is_none());
         let yaw0 = pose.z;
         let plane = self.ground(est, &stance_now);
         let ground = plane.height_at(est.com.xy());
@@ -77,12 +81,20 @@ impl Locomotion {
                 LegPhase::Stance { .. } => est.feet_w[leg].z,
                 LegPhase::Swing { .. } => self.lift_off[leg].z,
             };
-            let target = footholds::world(
-                &self.foothold_input(leg, cmd, lo_z, dpa, vel_z),
-                est.com,
-                est.rpy.z,
-                td_in,
-            );
+            let target = match late[leg] {
+                // A late foot lands below where it is now searching.
+                Some(_) => Vector3::new(
+                    self.touch.swing_target[leg].x,
+                    self.touch.swing_target[leg].y,
+                    est.feet_w[leg].z,
+                ),
+                None => footholds::world(
+                    &self.foothold_input(leg, cmd, lo_z, dpa, vel_z),
+                    est.com,
+                    est.rpy.z,
+                    td_in,
+                ),
+            };
             let mut landed = false;
             let mut prev = stance_now[leg];
             for k in 0..n {

@@ -1,16 +1,21 @@
 //! Tests of the walking controller.
+use super::touchdown::hits_a_face;
 use super::*;
 use crate::estimator::standing_estimate;
 use pacc_protocol::robot::{ArmDescription, RobotDescription};
 use pacc_protocol::scenario::ArmMount;
 
-/// Eq. (2) against the ZMP of a body standing still under its
+/// Eq. (2) with `SupportModel::Centred` against the ZMP of a body standing still under its
 /// weight and the hook force, with moments taken about the ground.
 #[test]
 fn delta_pa_is_the_static_zmp_shift_with_the_hook_height_above_the_ground() {
     let robot = RobotDescription::aliengo();
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
-    let loco = Locomotion::new(model.clone(), WalkSettings::default(), MpcKind::Pacc);
+    let centred = WalkSettings {
+        support: SupportModel::Centred,
+        ..WalkSettings::default()
+    };
+    let loco = Locomotion::new(model.clone(), centred.clone(), MpcKind::Pacc);
     let est = standing_estimate(&robot, &model, 0.0);
     let (fx, fz, behind, height) = (-20.0, -30.0, 0.4, 0.55);
     let tip = Vector3::new(est.com.x - behind, est.com.y, height);
@@ -35,21 +40,21 @@ fn delta_pa_is_the_static_zmp_shift_with_the_hook_height_above_the_ground() {
     // On a 0.2 m step the same hook, 0.2 m lower above its ground, shifts the ZMP less.
     let d_step = loco.delta_pa(&est, Some(&w), 0.2);
     assert!((d_step.x - d.x - (-0.2 * fx / (mg - fz))).abs() < 1e-9);
+    // The legacy support model measures the hook's height from the CoM instead.
+    let legacy = Locomotion::new(model.clone(), WalkSettings::default(), MpcKind::Pacc);
+    let d_legacy = legacy.delta_pa(&est, Some(&w), 0.0);
+    assert!((d_legacy.x - d.x - (-est.com.z * fx / (mg - fz))).abs() < 1e-9);
     assert_eq!(
-        Locomotion::new(model, WalkSettings::default(), MpcKind::Plain).delta_pa(
-            &est,
-            Some(&w),
-            0.0
-        ),
+        Locomotion::new(model, centred, MpcKind::Plain).delta_pa(&est, Some(&w), 0.0),
         Vector2::zeros()
     );
 }
 
 /// A hind foot lifting off 8 cm above the front foot on its side (a step down) keeps its apex
-/// `SWING_HIP_CLEARANCE_M` below its hip; on level ground and low steps the settings' height;
-/// any foot whose full apex the folded leg could not reach rises only within its reach.
+/// `SWING_HIP_CLEARANCE_M` below its hip; level ground, a step up and front feet keep the
+/// settings' height.
 #[test]
-fn swing_apex_stays_within_reach_of_the_hip() {
+fn swing_apex_stays_below_the_hip_only_for_a_hind_foot_stepping_down() {
     let robot = RobotDescription::aliengo();
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
     let settings = WalkSettings {
@@ -65,7 +70,8 @@ fn swing_apex_stays_within_reach_of_the_hip() {
         }
         loco.contact_pts = Some(pts);
         loco.lift_off[leg] = pts[leg];
-        (loco.swing_height(&est, leg, &pts[leg]), pts[leg].z)
+        let target = pts[leg] - Vector3::new(0.0, 0.0, settings.touchdown.depth_m());
+        (loco.swing_height(&est, leg, &target), pts[leg].z)
     };
     let (rl, fl) = (2, 0);
     let hip_z = (est.base_pos + est.rot * model.hips_b[rl]).z;
@@ -80,16 +86,38 @@ fn swing_apex_stays_within_reach_of_the_hip() {
     assert_eq!(height([2, 3], 0.08, fl).0, settings.swing_height_m);
     // A step far higher than the hip allows still lifts the foot the minimum.
     assert_eq!(height([2, 3], 0.3, rl).0, MIN_SWING_HEIGHT_M);
-    // A front foot lifting off a 12 cm step under a standing trunk: the full 18 cm apex would
-    // come within 3 cm of its hip, the folded leg reaches 9 cm.
-    let fl_hip_z = (est.base_pos + est.rot * model.hips_b[fl]).z;
-    let (h, lo_z) = height([0, 1], 0.12, fl);
-    assert!(model.folded_leg_m > 0.08 && model.folded_leg_m < 0.1);
-    assert!(
-        (lo_z + h - (fl_hip_z - model.folded_leg_m - FOLD_MARGIN_M)).abs() < 1e-9,
-        "{h}"
-    );
-    assert!(h < settings.swing_height_m - 0.05, "{h}");
+}
+
+/// The stumble test: a touch above the lift-off, held back from and below the path, is a step
+/// face; a touch on the way down onto a step, one at the lift-off height, or one on the path
+/// is not.
+#[test]
+fn a_swing_foot_held_back_below_its_path_has_hit_a_face() {
+    let lift_off = Vector3::new(0.0, 0.0, 0.02);
+    let rising_path = Vector3::new(0.06, 0.0, 0.15);
+    assert!(hits_a_face(
+        &lift_off,
+        &rising_path,
+        &Vector3::new(0.01, 0.0, 0.10)
+    ));
+    // Landing on a step: the path already goes below the foot.
+    let descending_path = Vector3::new(0.12, 0.0, 0.05);
+    assert!(!hits_a_face(
+        &lift_off,
+        &descending_path,
+        &Vector3::new(0.07, 0.0, 0.18)
+    ));
+    // Still at the ground it left, or on its path.
+    assert!(!hits_a_face(
+        &lift_off,
+        &rising_path,
+        &Vector3::new(0.01, 0.0, 0.04)
+    ));
+    assert!(!hits_a_face(
+        &lift_off,
+        &rising_path,
+        &Vector3::new(0.05, 0.0, 0.12)
+    ));
 }
 
 #[test]

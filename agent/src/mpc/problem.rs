@@ -126,7 +126,7 @@ impl Layout {
         if settings.torque_limits {
             n_ineq += 6 * torque_limited_stages(contacts, stance_now).count();
         }
-        if settings.total_normal_force_min_fraction > 0.0 {
+        if settings.total_normal_force_min_fraction.is_some() {
             n_ineq += contacts
                 .iter()
                 .filter(|c| min_load_bound_applies(c))
@@ -482,8 +482,7 @@ pub fn assemble(
         for (axis, refv) in [(0, r.x), (1, r.y)] {
             // Bounds on the moves towards +axis and towards −axis.
             let (mut up, mut down) = (bound, bound);
-            if axis == lat_axis {
-                let inward = s.foothold_max_inward_m;
+            if let (Some(inward), true) = (s.foothold_max_inward_m, axis == lat_axis) {
                 if outward > 0.0 {
                     down = inward;
                 } else {
@@ -516,8 +515,7 @@ pub fn assemble(
     }
     // ---- The stage's load: Σ f_z ≥ c (m g − f⁰_z), eq. (15)'s denominator, on stages with at
     // least two stance feet ----
-    let c = s.total_normal_force_min_fraction;
-    if c > 0.0 {
+    if let Some(c) = s.total_normal_force_min_fraction {
         for (k, forces) in layout.force_var.iter().enumerate() {
             if !min_load_bound_applies(&layout.contacts[k]) {
                 continue;

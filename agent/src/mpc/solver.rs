@@ -363,11 +363,7 @@ mod tests {
         let t = 1.3;
         let input = w.input_at(t);
         assert!(input.stance_now.iter().filter(|s| **s).count() >= 3);
-        let unlimited = MpcSettings {
-            torque_limits: false,
-            ..settings.mpc.clone()
-        };
-        let free = Mpc::new(w.loco.mpc_model(), unlimited.clone()).solve(&input);
+        let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
         assert_eq!(free.status, MpcStatus::Solved);
         let worst = largest_torque(&input, &free);
         assert!(worst > 1.0, "{worst} N·m");
@@ -376,11 +372,11 @@ mod tests {
             torque_limit_nm: [limit; 3],
             ..w.loco.mpc_model()
         };
-        let ignored = Mpc::new(model.clone(), unlimited.clone()).solve(&input);
+        let ignored = Mpc::new(model.clone(), settings.mpc.clone()).solve(&input);
         assert!((largest_torque(&input, &ignored) - worst).abs() < 1e-6);
         let limited = MpcSettings {
             torque_limits: true,
-            ..unlimited
+            ..settings.mpc.clone()
         };
         let plan = Mpc::new(model, limited).solve(&input);
         assert_eq!(plan.status, MpcStatus::Solved);
@@ -408,13 +404,9 @@ mod tests {
                 .map(|f| f.iter().map(|f| f.z).sum())
                 .collect()
         };
-        let unbounded = MpcSettings {
-            total_normal_force_min_fraction: 0.0,
-            ..settings.mpc.clone()
-        };
-        let free = Mpc::new(w.loco.mpc_model(), unbounded.clone()).solve(&input);
+        let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
         assert_eq!(free.status, MpcStatus::Solved);
-        let plan = Mpc::new(w.loco.mpc_model(), bounded(unbounded)).solve(&input);
+        let plan = Mpc::new(w.loco.mpc_model(), bounded(settings.mpc.clone())).solve(&input);
         assert_eq!(plan.status, MpcStatus::Solved);
         (body.mass_kg * 9.81, sums(&free), sums(&plan), plan.contacts)
     }
@@ -425,7 +417,7 @@ mod tests {
     #[test]
     fn the_normal_force_floor_holds_every_stage_up() {
         let (weight, free, got, contacts) = normal_force_sums(0.5, |s| MpcSettings {
-            total_normal_force_min_fraction: 0.9,
+            total_normal_force_min_fraction: Some(0.9),
             ..s
         });
         assert!(free[0] < 0.7 * weight, "{} N of {weight} N", free[0]);
@@ -460,14 +452,10 @@ mod tests {
         let mut bounded = Vec::new();
         for t in [1.3, 1.8, 2.3, 2.8] {
             let input = w.input_at(t);
-            let unbounded = MpcSettings {
-                foothold_max_inward_m: settings.mpc.foothold_max_deviation_m,
-                ..settings.mpc.clone()
-            };
-            let free = Mpc::new(w.loco.mpc_model(), unbounded).solve(&input);
+            let free = Mpc::new(w.loco.mpc_model(), settings.mpc.clone()).solve(&input);
             moved.extend(inward_moves(&input, &free));
             let mpc = MpcSettings {
-                foothold_max_inward_m: 0.0,
+                foothold_max_inward_m: Some(0.0),
                 ..settings.mpc.clone()
             };
             let plan = Mpc::new(w.loco.mpc_model(), mpc).solve(&input);

@@ -15,8 +15,8 @@ pub struct LowLevelGains {
     pub torque_fraction: f64,
     /// A swing leg's thigh turned back beyond this angle (rad; the foot folded up towards the
     /// hip) meets a spring and a damper that turn it back, before its momentum carries it over
-    /// the top, with the knee above the hip.
-    pub swing_thigh_guard_rad: f64,
+    /// the top, with the knee above the hip. None: no guard.
+    pub swing_thigh_guard_rad: Option<f64>,
 }
 
 impl Default for LowLevelGains {
@@ -25,7 +25,7 @@ impl Default for LowLevelGains {
             kp_swing_n_per_m: 500.0,
             kd_swing_n_s_per_m: 10.0,
             torque_fraction: 0.9,
-            swing_thigh_guard_rad: 2.6,
+            swing_thigh_guard_rad: None,
         }
     }
 }
@@ -43,12 +43,13 @@ impl LowLevelGains {
                 format!("{f} (a fraction of the actuator limits, in (0, 1])"),
             ));
         }
-        let g = self.swing_thigh_guard_rad;
-        if !(g.is_finite() && g > 0.0 && g < std::f64::consts::TAU) {
-            return Err(invalid(
-                format!("{P}.swing_thigh_guard_rad"),
-                format!("{g} (a thigh angle in (0, 2π) rad)"),
-            ));
+        if let Some(g) = self.swing_thigh_guard_rad {
+            if !(g.is_finite() && g > 0.0 && g < std::f64::consts::TAU) {
+                return Err(invalid(
+                    format!("{P}.swing_thigh_guard_rad"),
+                    format!("{g} (a thigh angle in (0, 2π) rad)"),
+                ));
+            }
         }
         Ok(())
     }

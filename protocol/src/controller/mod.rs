@@ -8,6 +8,7 @@
 mod guidance;
 mod low_level;
 mod mpc;
+mod preset;
 #[cfg(test)]
 mod tests;
 mod walk;
@@ -15,6 +16,8 @@ mod walk;
 pub use guidance::GuidanceSpec;
 pub use low_level::LowLevelGains;
 pub use mpc::{MpcSettings, MpcSolver};
+pub(crate) use preset::apply_walk_preset;
+pub use preset::WalkPreset;
 pub use walk::WalkSettings;
 
 use crate::scenario::{invalid, positive, ScenarioError};
@@ -29,6 +32,56 @@ pub enum GaitKind {
     Crawl,
     /// A trot (1.4 Hz, duty 0.65).
     Trot,
+}
+
+/// Where the walking controller takes the robot's weight to sit, for balance and footholds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SupportModel {
+    /// Leg link masses at mid-segment (the CoM 7 mm behind and 4 mm below MuJoCo's), eq. (1)'s
+    /// home footholds around the trunk origin, eq. (2)'s hook lever measured from the CoM. The
+    /// shipped circuit results were measured with it; a robot with its arm at the back walks
+    /// up to 30 % faster than commanded.
+    #[default]
+    Legacy,
+    /// Each leg link's own CoM (MuJoCo's whole-body CoM to 1e-9 m), eq. (1)'s home footholds
+    /// centred on that CoM, eq. (2)'s hook lever measured from the ground (the frame of
+    /// eq. 15). Carrying leaders walk their commanded speed; on the circuit it does not yet
+    /// keep the rope pair up on the stairs.
+    Centred,
+}
+
+/// Where a swing foot lands: at its predicted foothold, or searching for the ground below it
+/// (blind stepping onto a step lower than predicted).
+///
+/// TOML: `touchdown = "at_foothold"` or `touchdown = { search_depth_m = 0.1 }`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Touchdown {
+    /// The swing ends at rest on the predicted foothold; a foot that finds no ground there
+    /// takes its stance forces and is pushed down onto it.
+    #[default]
+    AtFoothold,
+    /// The swing aims this far (m) below the predicted foothold and stops where the foot
+    /// touches the ground (early touch-down); a foot still in the air at its scheduled
+    /// touch-down keeps searching downwards (late touch-down).
+    #[serde(rename = "search_depth_m")]
+    Search(f64),
+}
+
+impl Touchdown {
+    /// How far below the predicted foothold the swing aims (0 at the foothold).
+    pub fn depth_m(&self) -> f64 {
+        match self {
+            Touchdown::AtFoothold => 0.0,
+            Touchdown::Search(d) => *d,
+        }
+    }
+
+    /// Whether the feet search for the ground (early and late touch-down, the stumble reflex).
+    pub fn searches(&self) -> bool {
+        matches!(self, Touchdown::Search(_))
+    }
 }
 
 /// The ground the walking controller assumes under the robot.

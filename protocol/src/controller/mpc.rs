@@ -41,12 +41,12 @@ pub struct MpcSettings {
     pub w_foothold: f64,
     /// Largest foothold deviation (x and y) from eq. (1)–(4) the MPC may choose (reachability).
     pub foothold_max_deviation_m: f64,
-    /// Largest deviation inwards, towards the trunk's centreline (at most
-    /// `foothold_max_deviation_m` applies either way). The bound is on the world axis nearest to the trunk's
+    /// Largest deviation inwards, towards the trunk's centreline (None: the same as
+    /// `foothold_max_deviation_m`). The bound is on the world axis nearest to the trunk's
     /// lateral direction at the plan's heading of that touch-down. The crawl's ZMP constraint
-    /// would pull the front feet inwards to the full bound and narrow the stance, which
-    /// collapses on the stairs under a payload. The naive comparison formulation ignores it.
-    pub foothold_max_inward_m: f64,
+    /// pulls the front feet inwards to the full bound, which narrows the stance; 0 keeps the
+    /// rigid-bar pairs up on the stairs. The naive comparison formulation ignores it.
+    pub foothold_max_inward_m: Option<f64>,
     /// Linear ZMP slack weight ρ.
     pub w_slack_linear: f64,
     /// Quadratic ZMP slack weight ρ.
@@ -57,8 +57,8 @@ pub struct MpcSettings {
     /// fraction of the load the feet carry (m·g minus the arm's vertical force, eq. (15)'s
     /// denominator). Stepping off a pallet on three feet, a plan may otherwise hold the ZMP in
     /// with horizontal forces and leave the weight to a later stage, so the trunk sinks.
-    /// 0: no bound.
-    pub total_normal_force_min_fraction: f64,
+    /// None: no bound.
+    pub total_normal_force_min_fraction: Option<f64>,
     /// Keep the forces of the feet on the ground now within the joint torque limits
     /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
     pub torque_limits: bool,
@@ -84,12 +84,12 @@ impl Default for MpcSettings {
             w_force: 1e-3,
             w_foothold: 300.0,
             foothold_max_deviation_m: 0.03,
-            foothold_max_inward_m: 0.0,
+            foothold_max_inward_m: None,
             w_slack_linear: 100.0,
             w_slack_quadratic: 1.0,
             f_max_fraction_of_weight: 1.0,
-            total_normal_force_min_fraction: 0.8,
-            torque_limits: true,
+            total_normal_force_min_fraction: None,
+            torque_limits: false,
             solver: MpcSolver::Riccati,
             tolerance: 1e-4,
             max_iterations: 60,
@@ -128,20 +128,20 @@ impl MpcSettings {
         ] {
             non_negative(&format!("{P}.{name}"), v)?;
         }
-        non_negative(
-            &format!("{P}.foothold_max_inward_m"),
-            self.foothold_max_inward_m,
-        )?;
+        if let Some(d) = self.foothold_max_inward_m {
+            non_negative(&format!("{P}.foothold_max_inward_m"), d)?;
+        }
         positive(
             &format!("{P}.f_max_fraction_of_weight"),
             self.f_max_fraction_of_weight,
         )?;
-        let c = self.total_normal_force_min_fraction;
-        if !(c.is_finite() && (0.0..=1.0).contains(&c)) {
-            return Err(invalid(
-                format!("{P}.total_normal_force_min_fraction"),
-                format!("{c} (a fraction of the load, must be in [0, 1]; 0: no bound)"),
-            ));
+        if let Some(c) = self.total_normal_force_min_fraction {
+            if !(c.is_finite() && c > 0.0 && c <= 1.0) {
+                return Err(invalid(
+                    format!("{P}.total_normal_force_min_fraction"),
+                    format!("{c} (a fraction of the load, must be in (0, 1])"),
+                ));
+            }
         }
         positive(&format!("{P}.tolerance"), self.tolerance)?;
         if self.max_iterations == 0 {

@@ -1,4 +1,5 @@
-//! Tests of the controller settings: every field's check and the commented defaults file.
+//! Tests of the controller settings: every field's check, the walk presets, and the commented
+//! defaults file.
 
 use super::*;
 use crate::scenario::Scenario;
@@ -37,6 +38,16 @@ fn a_bad_value_of_each_newly_checked_field_names_it() {
             "controller.walk",
             "swing_xy_delay = -0.1",
             "controller.walk.swing_xy_delay",
+        ),
+        (
+            "controller.walk",
+            "touchdown = { search_depth_m = -0.1 }",
+            "controller.walk.touchdown.search_depth_m",
+        ),
+        (
+            "controller.walk",
+            "touchdown = { search_depth_m = 0.0 }",
+            "controller.walk.touchdown.search_depth_m",
         ),
         (
             "controller.walk",
@@ -159,6 +170,17 @@ fn a_bad_value_of_each_newly_checked_field_names_it() {
 }
 
 #[test]
+fn a_touchdown_search_reads_as_a_depth() {
+    let s = parse("[controller.walk]\ntouchdown = { search_depth_m = 0.1 }\n").unwrap();
+    assert_eq!(s.controller.walk.touchdown, Touchdown::Search(0.1));
+    assert!(s.controller.walk.touchdown.searches());
+    assert_eq!(s.controller.walk.touchdown.depth_m(), 0.1);
+    let s = parse("[controller.walk]\ntouchdown = \"at_foothold\"\n").unwrap();
+    assert_eq!(s.controller.walk.touchdown, Touchdown::AtFoothold);
+    assert_eq!(s.controller.walk.touchdown.depth_m(), 0.0);
+}
+
+#[test]
 fn the_ground_is_flat_or_the_followed_plane() {
     let s = parse("[controller.walk]\nground = \"flat\"\n").unwrap();
     assert_eq!(s.controller.walk.ground, GroundModel::Flat);
@@ -170,6 +192,42 @@ fn the_ground_is_flat_or_the_followed_plane() {
         GroundModel::FollowPlane { attitude_gain: 1.0 }
     );
     assert!(parse("[controller.walk]\nground = { follow_plane = { gain = 1.0 } }\n").is_err());
+}
+
+/// The preset's settings come first, the file's own values on top, in nested tables too.
+#[test]
+fn a_preset_applies_under_the_files_values() {
+    let s = parse(
+        "[controller.walk]\npreset = \"blind_stepping\"\nswing_height_m = 0.2\n\
+         [controller.walk.mpc]\ntotal_normal_force_min_fraction = 0.8\n",
+    )
+    .unwrap();
+    let expected = WalkSettings {
+        swing_height_m: 0.2,
+        mpc: MpcSettings {
+            total_normal_force_min_fraction: Some(0.8),
+            ..WalkPreset::BlindStepping.settings().mpc
+        },
+        ..WalkPreset::BlindStepping.settings()
+    };
+    assert_eq!(s.controller.walk, expected);
+    assert_ne!(expected, WalkSettings::default());
+}
+
+#[test]
+fn an_unknown_preset_or_field_beside_a_preset_is_refused() {
+    assert_eq!(
+        field_of("[controller.walk]\npreset = \"moonwalk\"\n"),
+        "controller.walk.preset"
+    );
+    let err = parse("[controller.walk]\npreset = \"blind_stepping\"\ncolour = 3\n").unwrap_err();
+    assert!(matches!(err, ScenarioError::Parse(_)), "{err}");
+    assert!(err.to_string().contains("colour"), "{err}");
+    // A preset's values are checked like the file's.
+    assert_eq!(
+        field_of("[controller.walk]\npreset = \"blind_stepping\"\nswing_xy_delay = 0.9\n"),
+        "controller.walk.swing_xy_delay"
+    );
 }
 
 /// The leaves of a TOML table as (dotted key, value).
@@ -194,8 +252,8 @@ fn leaves_of<T: serde::Serialize>(v: &T) -> Vec<(String, toml::Value)> {
 }
 
 /// `deploy/scenarios/controller-defaults.toml` is the defaults: it parses to
-/// `ControllerSpec::default()`, sets every leaf the defaults have and shows every optional leaf
-/// commented out.
+/// `ControllerSpec::default()`, sets every leaf the defaults have, shows every optional leaf
+/// commented out, and lists each preset's changes.
 #[test]
 fn the_defaults_file_is_the_defaults() {
     let doc: toml::Table = toml::from_str(DEFAULTS_FILE).unwrap();
@@ -213,12 +271,37 @@ fn the_defaults_file_is_the_defaults() {
     }
     // The optional settings (None by default), with every option set.
     let mut all = ControllerSpec::default();
+    all.walk.mpc.foothold_max_inward_m = Some(0.0);
+    all.walk.mpc.total_normal_force_min_fraction = Some(0.8);
+    all.walk.low_level.swing_thigh_guard_rad = Some(2.6);
     all.guidance.theta_shift_deg = Some(10.0);
     for (key, _) in leaves_of(&all) {
         let name = key.rsplit('.').next().unwrap();
         assert!(
             in_file.contains(&key) || DEFAULTS_FILE.contains(&format!("# {name} = ")),
             "controller.{key} is neither set nor shown commented out in the defaults file"
+        );
+    }
+    // Each preset: every setting it changes, as `#   <preset>: <key> = <value>`.
+    let defaults = leaves_of(&WalkSettings::default());
+    for preset in WalkPreset::ALL {
+        let mut changed = 0;
+        for (key, value) in leaves_of(&preset.settings()) {
+            if defaults.iter().any(|(k, v)| *k == key && *v == value) {
+                continue;
+            }
+            changed += 1;
+            let line = format!("#   {}: {key} = {value}", preset.name());
+            assert!(DEFAULTS_FILE.contains(&line), "missing {line:?}");
+        }
+        let listed = DEFAULTS_FILE
+            .matches(&format!("#   {}: ", preset.name()))
+            .count();
+        assert_eq!(
+            listed,
+            changed,
+            "{} lists settings it does not change",
+            preset.name()
         );
     }
 }

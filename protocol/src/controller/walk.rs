@@ -1,6 +1,6 @@
 //! `[controller.walk]`: the walking controller's gait, swing, terrain and command settings.
 
-use super::{GaitKind, GroundModel, LowLevelGains, MpcSettings};
+use super::{GaitKind, GroundModel, LowLevelGains, MpcSettings, SupportModel, Touchdown};
 use crate::scenario::{invalid, non_negative, positive, ScenarioError};
 use serde::{Deserialize, Serialize};
 
@@ -10,20 +10,22 @@ use serde::{Deserialize, Serialize};
 pub struct WalkSettings {
     /// Gait.
     pub gait: GaitKind,
-    /// Swing apex above the higher of lift-off and touch-down: high enough to clear a pallet's
-    /// edge stepping up blind.
+    /// The body and support model.
+    pub support: SupportModel,
+    /// Swing apex above the lift-off/touch-down points.
     pub swing_height_m: f64,
     /// The swing foot's forward motion is delayed by this fraction of the swing at both ends
-    /// (0: the plain cubic): it rises before it moves and lands nearly vertically, at rest on
-    /// its predicted foothold.
+    /// (0: the plain cubic; 0.15: it rises first and lands nearly vertically, for steps).
     pub swing_xy_delay: f64,
+    /// Where a swing foot lands: at the predicted foothold, or searching below it.
+    pub touchdown: Touchdown,
     /// Flat ground, or the plane estimated from the feet (terrain following).
     pub ground: GroundModel,
     /// Trunk height above the ground to hold.
     pub body_height_m: f64,
     /// Eq. (1)'s home footholds p_c moved outwards (away from the trunk's centreline) by this
-    /// much on each side, for the payload's sideways pull (blind feet land inwards of their
-    /// targets, and a narrow stance collapses on the stairs).
+    /// much on each side: with blind stepping the feet land inwards of their targets and the
+    /// stance narrows, so the rigid-bar circuits widen it by 5 cm.
     pub stance_widening_m: f64,
     /// The gait starts this long after the first frame (all feet down before).
     pub gait_start_s: f64,
@@ -48,11 +50,13 @@ impl Default for WalkSettings {
     fn default() -> Self {
         Self {
             gait: GaitKind::Crawl,
-            swing_height_m: 0.18,
-            swing_xy_delay: 0.07,
+            support: SupportModel::Legacy,
+            swing_height_m: 0.07,
+            swing_xy_delay: 0.0,
+            touchdown: Touchdown::AtFoothold,
             ground: GroundModel::default(),
             body_height_m: 0.33,
-            stance_widening_m: 0.05,
+            stance_widening_m: 0.0,
             gait_start_s: 0.5,
             mpc_period_ticks: 5,
             max_accel_m_s2: 0.2,
@@ -80,6 +84,14 @@ impl WalkSettings {
                 format!("{P}.swing_xy_delay"),
                 format!("{d} (a fraction of the swing, 0..={MAX_SWING_XY_DELAY})"),
             ));
+        }
+        if let Touchdown::Search(depth) = self.touchdown {
+            if !(depth.is_finite() && depth > 0.0 && depth <= 0.3) {
+                return Err(invalid(
+                    format!("{P}.touchdown.search_depth_m"),
+                    format!("{depth} (must be in (0, 0.3] m; \"at_foothold\" for no search)"),
+                ));
+            }
         }
         if let GroundModel::FollowPlane { attitude_gain: g } = self.ground {
             if !(g.is_finite() && (0.0..=1.0).contains(&g)) {

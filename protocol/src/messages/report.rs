@@ -43,6 +43,9 @@ pub struct Telemetry {
     pub stance: [bool; 4],
     /// The feet's contact sensors as the agent read them on this tick (FL, FR, RL, RR).
     pub foot_contact: [bool; 4],
+    /// Legs due down by the schedule whose foot is still searching for the ground after its
+    /// scheduled touch-down (late touch-down; the MPC plans them as swing legs).
+    pub late_feet: [bool; 4],
     /// Total normal force commanded to the stance feet (from the MPC plan, before the torque
     /// clip); None without the walking controller.
     pub normal_force_n: Option<f64>,

@@ -3,7 +3,9 @@
 //!
 //! Parsing refuses unknown fields and wrong types (the message gives the line and the key);
 //! [`Scenario::validate`] then checks the values and names the field that is wrong, e.g.
-//! `robots[1].id: 0 (duplicate of robots[0].id)`.
+//! `robots[1].id: 0 (duplicate of robots[0].id)`. `[controller.walk] preset = "…"` applies a
+//! named bundle of walk settings ([`WalkPreset`](crate::controller::WalkPreset)) under the
+//! file's own values.
 //!
 //! One module per section: [`leader`](LeaderSpec), [`payload`](Payload),
 //! [`terrain`](Terrain), [`sensors`](SensorSpec), the checks of the whole in `validate.rs`, the error in `error.rs`;
@@ -53,6 +55,7 @@ pub use payload::{Payload, MAX_SPOKE_M, MIN_HOOK_SPACING_M};
 pub use sensors::{EncoderNoise, FootNoise, ImuNoise, SensorModel, SensorSpec};
 pub use terrain::Terrain;
 
+use crate::controller::apply_walk_preset;
 use crate::robot::{ArmDescription, RobotDescription};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -204,9 +207,16 @@ impl Scenario {
         Self::from_toml(&text)
     }
 
-    /// Parses and validates scenario text (a parse error gives the line).
+    /// Parses and validates scenario text. Without a walk preset the text is parsed as it is
+    /// (errors give the line); with one, the document with the preset's settings merged under
+    /// the file's `[controller.walk]`.
     pub fn from_toml(text: &str) -> Result<Self, ScenarioError> {
-        let s: Scenario = toml::from_str(text)?;
+        let mut doc: toml::Table = toml::from_str(text)?;
+        let s: Scenario = if apply_walk_preset(&mut doc)? {
+            Scenario::deserialize(doc)?
+        } else {
+            toml::from_str(text)?
+        };
         s.validate()?;
         Ok(s)
     }

@@ -97,7 +97,7 @@ fn bad_values_name_their_field() {
         )),
         "controller.walk.mpc.foothold_max_inward_m"
     );
-    for bad in ["-0.1", "1.2"] {
+    for bad in ["0.0", "1.2"] {
         assert_eq!(
             field_of(&format!(
                 "{BASE}[controller.walk.mpc]\ntotal_normal_force_min_fraction = {bad}\n"
