@@ -73,7 +73,8 @@ pub fn verdict(o: &Outcome, success: &Success) -> Vec<String> {
             why.push(format!(
                 "robot {}: ZMP inside {} % < {} %",
                 r.id,
-                short(100.0 * f, 1),
+                // Rounded down, so that a share just under the minimum never reads as equal to it.
+                short((1e4 * f).floor() / 1e2, 2),
                 short(100.0 * success.zmp_inside_min, 2)
             ));
         }
@@ -251,6 +252,14 @@ pub(crate) mod tests {
         assert_eq!(
             verdict(&outcome(None, 0.995, 0.0), &Success::default()),
             ["payload touched the ground"]
+        );
+        // A share just under the minimum does not read as the minimum.
+        assert_eq!(
+            verdict(&outcome(None, 0.98999, 0.08), &rope),
+            [
+                "robot 0: ZMP inside 98.99 % < 99 %",
+                "robot 1: ZMP inside 98.99 % < 99 %"
+            ]
         );
         let mut o = outcome(None, 0.995, 0.08);
         o.completed = false;
