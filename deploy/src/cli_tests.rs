@@ -2,29 +2,11 @@
 
 use super::*;
 use crate::launcher::supervisor::Verdict;
+use crate::test_support::{pacc, temp_dir};
 use pacc_protocol::scenario::Scenario;
-use std::path::{Path, PathBuf};
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pacc-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// `pacc <args…>` as parsed and run from the command line, without Ctrl-C.
-fn pacc(args: &[&str]) -> Ending {
-    let cli = Cli::try_parse_from(std::iter::once("pacc").chain(args.iter().copied()))
-        .expect("valid command line");
-    execute(cli.command, &Shutdown::manual())
-}
 
 fn shipped(file: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(file)
-        .display()
-        .to_string()
+    crate::test_support::shipped("scenarios", file)
 }
 
 #[test]

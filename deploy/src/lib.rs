@@ -40,4 +40,6 @@ pub mod plots;
 pub mod recorder;
 pub mod router;
 pub mod sweep;
+#[cfg(test)]
+mod test_support;
 pub mod truth_join;

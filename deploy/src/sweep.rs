@@ -227,7 +227,6 @@ fn write_tables(out: &Path, done: &[Option<SweepRun>]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pacc_protocol::scenario::Role;
 
     #[test]
     fn a_setting_is_a_dotted_key_and_toml_values() {
@@ -295,17 +294,8 @@ mod tests {
 
     #[test]
     fn the_table_has_one_line_per_run_with_falls_and_settings() {
-        let robot = |id, fell: Option<(f64, f64)>| SweepRobot {
-            id,
-            role: if id == 0 {
-                Role::Leader
-            } else {
-                Role::Follower
-            },
-            fell_at_s: fell.map(|f| f.0),
-            fell_at_xy_m: fell.map(|f| [f.1, 0.0]),
-            zmp_inside_fraction: Some(0.995),
-            distance_m: 1.0,
+        let robot = |id, fell: Option<(f64, f64)>| {
+            crate::test_support::robot(id, fell.map(|(t, x)| (t, [x, 0.0])), 0.995)
         };
         let runs = vec![
             SweepRun {

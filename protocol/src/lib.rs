@@ -13,6 +13,7 @@
 //!   circuit's lanes and stages), shared by the sim-server (its world) and the launcher (its maps).
 //! - [`codec`]: the versioned postcard envelope: [`encode`] / [`decode`] and [`DecodeError`].
 //! - [`messages`]: message structs, one module per direction.
+//! - [`random`]: counter-based random numbers (splitmix64), for reproducible seeded runs.
 //! - [`robot`]: the robot and PACC-arm description (Aliengo-class numbers by default), shared by the
 //!   sim-server (to build the MuJoCo world) and the agent (its kinematic model).
 //! - [`controller`]: the agents' controller settings (gait, MPC weights, low-level gains, follower
@@ -26,6 +27,7 @@ pub mod controller;
 pub mod ids;
 pub mod keys;
 pub mod messages;
+pub mod random;
 pub mod robot;
 pub mod scenario;
 

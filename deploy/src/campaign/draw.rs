@@ -5,26 +5,14 @@
 use super::spec::{Campaign, Distribution, DrawSpec};
 use crate::batch::{apply, lookup};
 use anyhow::{bail, Context, Result};
+use pacc_protocol::random::{splitmix64, unit};
 use pacc_protocol::scenario::Scenario;
 use std::fmt;
 use std::str::FromStr;
 
-/// One step of splitmix64 (Steele, Lea, Flood 2014): a bijective mix of 64 bits.
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 /// The 64 random bits of run `k`, draw `j` of the campaign seeded `seed`.
 pub fn bits(seed: u64, k: u32, j: usize) -> u64 {
     splitmix64(splitmix64(splitmix64(seed) ^ u64::from(k)) ^ j as u64)
-}
-
-/// `bits` as a float uniform in [0, 1).
-fn unit(bits: u64) -> f64 {
-    (bits >> 11) as f64 / (1u64 << 53) as f64
 }
 
 /// An index uniform in 0..n (Lemire's multiply-shift).

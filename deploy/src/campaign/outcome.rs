@@ -79,12 +79,14 @@ pub fn verdict(o: &Outcome, success: &Success) -> Vec<String> {
             ));
         }
     }
-    if o.payload_touched_ground == Some(true) {
+    let touched = o.payload_touched_ground == Some(true);
+    if touched {
         why.push("payload touched the ground".to_string());
     }
+    // A payload on the ground is below any clearance: said once.
     if let Some(c) = o
         .payload_min_clearance_m
-        .filter(|c| *c < success.payload_clearance_min_m)
+        .filter(|c| !touched && *c < success.payload_clearance_min_m)
     {
         why.push(format!(
             "payload {} cm < {} cm",
@@ -207,21 +209,9 @@ pub fn table(rows: &[Row<'_>]) -> String {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use pacc_protocol::scenario::Role;
 
     pub(crate) fn outcome(fall: Option<(f64, [f64; 2])>, zmp: f64, clearance: f64) -> Outcome {
-        let robot = |id: u16, fall: Option<(f64, [f64; 2])>| SweepRobot {
-            id,
-            role: if id == 0 {
-                Role::Leader
-            } else {
-                Role::Follower
-            },
-            fell_at_s: fall.map(|f| f.0),
-            fell_at_xy_m: fall.map(|f| f.1),
-            zmp_inside_fraction: Some(zmp),
-            distance_m: 1.0,
-        };
+        let robot = |id, fall| crate::test_support::robot(id, fall, zmp);
         Outcome {
             completed: true,
             stop_reason: None,
@@ -251,6 +241,11 @@ pub(crate) mod tests {
         );
         assert_eq!(
             verdict(&outcome(None, 0.995, 0.0), &Success::default()),
+            ["payload touched the ground"]
+        );
+        // On the ground is said once, not also as a clearance under the rope's 5 cm.
+        assert_eq!(
+            verdict(&outcome(None, 0.995, -0.02), &rope),
             ["payload touched the ground"]
         );
         // A share just under the minimum does not read as the minimum.

@@ -4,29 +4,13 @@
 
 use super::doc::CampaignDoc;
 use super::*;
-use crate::cli::{execute, Cli, Ending};
+use crate::cli::Cli;
+use crate::test_support::{pacc, temp_dir};
 use clap::Parser;
 use std::path::Path;
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("pacc-campaign-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn pacc(args: &[&str]) -> Ending {
-    let cli = Cli::try_parse_from(std::iter::once("pacc").chain(args.iter().copied()))
-        .expect("valid command line");
-    execute(cli.command, &Shutdown::manual())
-}
-
 fn shipped(file: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("campaigns")
-        .join(file)
-        .display()
-        .to_string()
+    crate::test_support::shipped("campaigns", file)
 }
 
 #[test]

@@ -6,6 +6,7 @@
 //! in which frames are built. A bias is the same hash at a tick no run reaches.
 
 use pacc_protocol::messages::sim_to_agent::SensorFrame;
+use pacc_protocol::random::{splitmix64, unit};
 use pacc_protocol::scenario::{SensorModel, SensorSpec};
 
 /// The tick at which biases are drawn.
@@ -32,13 +33,6 @@ pub struct SensorErrors {
     seed: u64,
 }
 
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 impl SensorErrors {
     /// The errors of `spec`, drawn from `seed`.
     pub fn new(spec: SensorSpec, seed: u64) -> Self {
@@ -47,11 +41,11 @@ impl SensorErrors {
 
     /// A standard normal sample, a function of its arguments only (Box–Muller).
     fn normal(&self, robot: u16, tick: u64, channel: u64) -> f64 {
-        let h = splitmix(splitmix(splitmix(self.seed) ^ u64::from(robot)) ^ tick);
-        let a = splitmix(h ^ channel.wrapping_mul(0x2545_f491_4f6c_dd1d));
-        let b = splitmix(a);
+        let h = splitmix64(splitmix64(splitmix64(self.seed) ^ u64::from(robot)) ^ tick);
+        let a = splitmix64(h ^ channel.wrapping_mul(0x2545_f491_4f6c_dd1d));
+        let b = splitmix64(a);
         let u = ((a >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
-        let v = (b >> 11) as f64 / (1u64 << 53) as f64;
+        let v = unit(b);
         (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
     }
 
