@@ -54,6 +54,9 @@ pub struct ArmWrench {
     pub tip_rel_com_b: Vector3<f64>,
     /// Cartesian stiffness diagonal (x, y) of eq. (14) in the world frame.
     pub k_bar_xy: [f64; 2],
+    /// The payload's gravity stiffness at the hook, W/DE: the weight the hook carries over the
+    /// third link's length (beyond the paper's eq. (14)).
+    pub k_gravity: f64,
 }
 
 impl ArmModel {
@@ -167,6 +170,7 @@ impl ArmModel {
             tip_world: base_pos + rot * pose.tip,
             tip_rel_com_b: rel,
             k_bar_xy: [k[(0, 0)], k[(1, 1)]],
+            k_gravity: (-(rot * f_b).z).max(0.0) / self.de.norm(),
         })
     }
 
@@ -228,6 +232,12 @@ mod tests {
         let a = ArmModel::new(&d, ArmMount::Front);
         let (_, est) = a.tip_force(q, [0.0; 3], &rot).unwrap();
         assert!((est - f).norm() < 1e-9, "{est} vs {f}");
+        // The 30 N the hook carries, over DE, is the payload's gravity stiffness.
+        let w = a
+            .wrench(q, [0.0; 3], &rot, &Vector3::zeros(), &Vector3::zeros())
+            .unwrap();
+        let de = ArmDescription::pacc().segment_m[3];
+        assert!((w.k_gravity - 30.0 / de).abs() < 1e-6, "{}", w.k_gravity);
         // Damping: a joint velocity adds −J⁻ᵀ τ_d.
         let (_, moving) = a.tip_force(q, [0.0, 0.1, 0.0], &rot).unwrap();
         assert!((moving - est).norm() > 0.01);

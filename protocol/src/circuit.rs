@@ -147,6 +147,17 @@ pub fn rock_field(seed: u64, x_range: [f64; 2], y: f64, max_h: f64) -> Vec<Rock>
         .collect()
 }
 
+/// The height of the highest pallet top under (`x`, `y`), or 0 (the floor).
+pub fn pallet_height_at(pallets: &[Pallet], x: f64, y: f64) -> f64 {
+    pallets
+        .iter()
+        .filter(|p| {
+            (x - p.center_x_m).abs() <= p.half_depth_m && (y - p.center_y_m).abs() <= p.half_width_m
+        })
+        .map(|p| p.height_m)
+        .fold(0.0, f64::max)
+}
+
 /// Stage one of the circuit is done: `p` beyond the last pallet, on lane A.
 pub fn past_the_stairs(p: [f64; 3]) -> bool {
     p[0] > CIRCUIT_STAIRS_X_M + 3.0 * PALLET_DEPTH_M + 0.4 && p[1].abs() < 0.7
@@ -211,6 +222,18 @@ mod tests {
         let mut r: Vec<[f64; 3]> = (0..60).map(|i| [i as f64 * 0.1, 0.0, 0.35]).collect();
         r.extend((0..60).map(|i| [5.9 - i as f64 * 0.1, -2.0, 0.35]));
         r
+    }
+
+    #[test]
+    fn the_pallet_height_is_the_highest_top_under_a_point() {
+        let p = stairs(CIRCUIT_STAIRS_X_M, 0.0);
+        let h = |x| pallet_height_at(&p, x, 0.1);
+        assert_eq!(h(1.0), 0.0);
+        assert_eq!(h(1.6), PALLET_LOW_M);
+        assert_eq!(h(2.3), PALLET_LOW_M + PALLET_TOP_M);
+        assert_eq!(h(3.0), PALLET_LOW_M);
+        assert_eq!(h(3.3), 0.0);
+        assert_eq!(pallet_height_at(&p, 2.3, 0.7), 0.0, "beside the lane");
     }
 
     #[test]

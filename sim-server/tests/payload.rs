@@ -316,3 +316,35 @@ fn joint_three_pre_torque_lifts_the_rope_payload() {
         "{free:?} → {pre:?}"
     );
 }
+
+/// The simulated human walking over the stairs raises its hand with the pallets under it
+/// (averaged over its stride), and holds it at its height above the floor again after them.
+#[test]
+fn the_human_raises_its_hand_over_the_stairs() {
+    let s = Scenario::from_toml(
+        "name = \"h\"\nduration_s = 1.0\n[[robots]]\nid = 0\nrole = \"follower\"\n[payload]\nkind = \"rigid_bar\"\nmass_kg = 7.0\nlength_m = 1.0\n[terrain]\nkind = \"stairs\"\nstart_x_m = 2.5\n[leader]\nkind = \"human\"\nhand_height_m = 0.8\n[sensors]\nmodel = \"exact\"\n",
+    )
+    .unwrap();
+    let mut w = World::new(&s).unwrap();
+    let start = w.human_pose().unwrap();
+    assert!((start[2] - 0.8).abs() < 1e-9, "{start:?}");
+    // Walk the hand 0.02 m per tick along +x and note its height over the stairs (2.5-4.15 m).
+    let mut seen = Vec::new();
+    while w.human_pose().unwrap()[0] < 5.0 {
+        w.move_human([10.0, 0.0, 0.0], 0.002);
+        seen.push(w.human_pose().unwrap());
+    }
+    let at = |x: f64| seen.iter().find(|p| p[0] >= x).unwrap()[2];
+    assert!((at(3.325) - (0.8 + 0.29)).abs() < 1e-9, "on the top pallet");
+    assert!(
+        (at(2.75) - (0.8 + 0.16)).abs() < 1e-9,
+        "on the first pallet"
+    );
+    assert!((at(4.9) - 0.8).abs() < 1e-9, "past the stairs");
+    // A ramp over the stride, not a jump: each 2 cm step raises it by a fraction of a pallet.
+    let steepest = seen
+        .windows(2)
+        .map(|p| (p[1][2] - p[0][2]).abs())
+        .fold(0.0, f64::max);
+    assert!(steepest < 0.02, "{steepest} m in one tick");
+}

@@ -26,6 +26,7 @@ fn delta_pa_is_the_static_zmp_shift_with_the_hook_height_above_the_ground() {
         tip_world: tip,
         tip_rel_com_b: tip - est.com,
         k_bar_xy: [0.0; 2],
+        k_gravity: 0.0,
     };
     // x = (m g x_c + h_tip f_x − x_tip f_z) / (m g − f_z).
     let mg = model.mass_kg * GRAVITY_M_S2;

@@ -18,7 +18,8 @@ fn every_shipped_campaign_draws_valid_scenarios_for_every_run() {
     for (file, runs, draws) in [
         ("rr-rigid.toml", 20, 11),
         ("rr-rope.toml", 20, 11),
-        ("hr-rigid.toml", 20, 8),
+        ("hr-rigid.toml", 20, 9),
+        ("team3.toml", 20, 14),
         ("flat-smoke.toml", 4, 7),
     ] {
         let out = temp_dir(&format!("dry-{file}"));

@@ -62,6 +62,10 @@ pub struct MpcSettings {
     /// Keep the forces of the feet on the ground now within the joint torque limits
     /// (τ = −Jᵀ Rᵀ f at the current leg configuration, for the stages until each foot lifts).
     pub torque_limits: bool,
+    /// Beyond the paper: add the payload's gravity stiffness W/DE (the weight the hook carries
+    /// over the third link's length, which swings like a pendulum under it) to eq. (14)'s k̄_s
+    /// on both horizontal axes. The paper's disturbance model has the springs alone.
+    pub payload_gravity_stiffness: bool,
     /// Which QP solver runs the MPC.
     pub solver: MpcSolver,
     /// Solver tolerances (gap and feasibility).
@@ -90,6 +94,7 @@ impl Default for MpcSettings {
             f_max_fraction_of_weight: 1.0,
             total_normal_force_min_fraction: None,
             torque_limits: false,
+            payload_gravity_stiffness: false,
             solver: MpcSolver::Riccati,
             tolerance: 1e-4,
             max_iterations: 60,

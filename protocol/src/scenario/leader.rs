@@ -52,6 +52,9 @@ pub struct Waypoint {
     pub y_m: f64,
 }
 
+/// Where the simulated human may hold its hand (m above the ground under it).
+const HAND_HEIGHT_RANGE_M: (f64, f64) = (0.1, 1.5);
+
 /// The leader section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -77,6 +80,10 @@ pub struct LeaderSpec {
     pub waypoint_lookahead_m: f64,
     /// Start of the script (time to settle first).
     pub start_delay_s: f64,
+    /// The simulated human's hand height above the ground it stands on (default: the robot's
+    /// hook at the start, a level payload). Walking up the stairs the hand rises with the
+    /// pallets under the human.
+    pub hand_height_m: Option<f64>,
 }
 
 impl Default for LeaderSpec {
@@ -92,6 +99,7 @@ impl Default for LeaderSpec {
             waypoint_tolerance_m: 0.2,
             waypoint_lookahead_m: 1.0,
             start_delay_s: 0.0,
+            hand_height_m: None,
         }
     }
 }
@@ -139,7 +147,26 @@ impl Scenario {
                         format!("{id} (must be absent when the human leads)"),
                     ));
                 }
+                if let Some(h) = self.leader.hand_height_m {
+                    if !(h.is_finite()
+                        && (HAND_HEIGHT_RANGE_M.0..=HAND_HEIGHT_RANGE_M.1).contains(&h))
+                    {
+                        return Err(invalid(
+                            "leader.hand_height_m",
+                            format!(
+                                "{h} (a hand between {} and {} m above the ground)",
+                                HAND_HEIGHT_RANGE_M.0, HAND_HEIGHT_RANGE_M.1
+                            ),
+                        ));
+                    }
+                }
             }
+        }
+        if self.leader.kind == LeaderKind::Robot && self.leader.hand_height_m.is_some() {
+            return Err(invalid(
+                "leader.hand_height_m",
+                "given with leader.kind = \"robot\" (only the simulated human has a hand)",
+            ));
         }
         for (i, s) in self.leader.segments.iter().enumerate() {
             positive(&format!("leader.segments[{i}].duration_s"), s.duration_s)?;

@@ -258,3 +258,28 @@ fn sensors_default_to_the_noise_model_and_bad_values_name_their_field() {
     );
     assert!(Scenario::from_toml(&format!("{BASE}[sensors.imu]\ngyro_noise = 0.1\n")).is_err());
 }
+
+#[test]
+fn the_human_hand_height_is_checked_and_only_for_the_human() {
+    const HR: &str = r#"
+name = "hr"
+duration_s = 2.0
+[[robots]]
+id = 0
+role = "follower"
+[payload]
+kind = "rigid_bar"
+mass_kg = 7.0
+[leader]
+kind = "human"
+"#;
+    let s = Scenario::from_toml(&format!("{HR}hand_height_m = 0.8\n")).unwrap();
+    assert_eq!(s.leader.hand_height_m, Some(0.8));
+    assert_eq!(Scenario::from_toml(HR).unwrap().leader.hand_height_m, None);
+    for bad in ["3.0", "0.0", "nan"] {
+        let (field, value) = error_of(&format!("{HR}hand_height_m = {bad}\n"));
+        assert_eq!(field, "leader.hand_height_m", "{value}");
+    }
+    let robot = format!("{BASE}[leader]\nhand_height_m = 0.8\n");
+    assert_eq!(field_of(&robot), "leader.hand_height_m");
+}

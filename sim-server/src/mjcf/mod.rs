@@ -15,8 +15,8 @@ mod tests;
 
 pub use arm::hook_world;
 pub use payload::{
-    carriers, hook_eq_name, human_hand_start, rope_name, spoke_name, Carrier, FRAME_SPOKE_RADIUS_M,
-    HUMAN_HAND, PAYLOAD,
+    carriers, hook_eq_name, human_hand_start, rope_name, spoke_name, stride_ground, Carrier,
+    FRAME_SPOKE_RADIUS_M, HUMAN_HAND, PAYLOAD,
 };
 pub use robot::{sensors_xml, START_CLEARANCE_M};
 

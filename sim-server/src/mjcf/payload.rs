@@ -4,6 +4,7 @@
 use super::arm::hook_world;
 use super::{v3, Fit, WorldError};
 use crate::names::Names;
+use pacc_protocol::circuit::{self, pallet_height_at, Pallet};
 use pacc_protocol::scenario::{ArmMount, Payload, Scenario};
 use pacc_protocol::RobotId;
 use std::fmt::Write;
@@ -51,6 +52,24 @@ pub fn carriers(s: &Scenario) -> Result<Vec<Carrier>, WorldError> {
     Ok(c)
 }
 
+/// The human's stride: over a step its hand rises with the mean pallet height within half a
+/// stride of it along its heading, a ramp rather than a jump.
+const HALF_STRIDE_M: f64 = 0.25;
+
+/// The ground under a human at (`x`, `y`) heading `yaw`: the pallets' height averaged over
+/// its stride.
+pub fn stride_ground(pallets: &[Pallet], x: f64, y: f64, yaw: f64) -> f64 {
+    const N: usize = 13;
+    let (s, c) = yaw.sin_cos();
+    (0..N)
+        .map(|i| {
+            let d = HALF_STRIDE_M * (2.0 * i as f64 / (N - 1) as f64 - 1.0);
+            pallet_height_at(pallets, x + d * c, y + d * s)
+        })
+        .sum::<f64>()
+        / N as f64
+}
+
 /// Where the human's hand starts, `length` beyond the robot's hook along its arm direction, and
 /// the human's heading.
 pub fn human_hand_start(s: &Scenario, length: f64, fit: Option<&Fit>) -> ([f64; 3], f64) {
@@ -65,10 +84,12 @@ pub fn human_hand_start(s: &Scenario, length: f64, fit: Option<&Fit>) -> ([f64; 
             0.0
         };
     // The human faces away from the robot: it leads, walking where the arm points.
-    (
-        [h[0] + length * dir.cos(), h[1] + length * dir.sin(), h[2]],
-        dir,
-    )
+    let x = h[0] + length * dir.cos();
+    let y = h[1] + length * dir.sin();
+    let z = s.leader.hand_height_m.map_or(h[2], |z| {
+        z + stride_ground(&circuit::layout(s).pallets, x, y, dir)
+    });
+    ([x, y, z], dir)
 }
 
 fn carrier_point(s: &Scenario, c: Carrier, length: f64, fit: Option<&Fit>) -> [f64; 3] {

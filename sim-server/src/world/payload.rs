@@ -2,8 +2,11 @@
 //! the hook forces, the human's hand.
 
 use super::{BuildError, World};
-use crate::mjcf::{carriers, hook_eq_name, human_hand_start, Carrier, Fit, HUMAN_HAND, PAYLOAD};
+use crate::mjcf::{
+    carriers, hook_eq_name, human_hand_start, stride_ground, Carrier, Fit, HUMAN_HAND, PAYLOAD,
+};
 use mujoco_rs::prelude::*;
+use pacc_protocol::circuit::{self, Pallet};
 use pacc_protocol::scenario::Scenario;
 
 /// The payload and the human's hand, when the scenario has them.
@@ -18,6 +21,10 @@ pub(super) struct PayloadHandles {
     pub(super) hand_mocap: Option<usize>,
     /// Human hand pose: x, y, z, heading.
     pub(super) hand: [f64; 4],
+    /// The hand's height above the ground under the human.
+    hand_height: f64,
+    /// The pallets the human may walk over.
+    pallets: Vec<Pallet>,
 }
 
 pub(super) fn payload_handles(
@@ -47,7 +54,8 @@ pub(super) fn payload_handles(
             hooks.push((*c, eq));
         }
     }
-    let (hand_mocap, hand) = if cs.contains(&Carrier::Human) {
+    let pallets = circuit::layout(scenario).pallets;
+    let (hand_mocap, hand, hand_height) = if cs.contains(&Carrier::Human) {
         let b = find(MjtObjBase::mjOBJ_BODY, HUMAN_HAND)?;
         let len = match scenario.payload {
             pacc_protocol::scenario::Payload::RigidBar {
@@ -59,9 +67,10 @@ pub(super) fn payload_handles(
         (
             Some(model.body_mocapid()[b] as usize),
             [p[0], p[1], p[2], yaw],
+            p[2] - stride_ground(&pallets, p[0], p[1], yaw),
         )
     } else {
-        (None, [0.0; 4])
+        (None, [0.0; 4], 0.0)
     };
     Ok(Some(PayloadHandles {
         body,
@@ -69,6 +78,8 @@ pub(super) fn payload_handles(
         hooks,
         hand_mocap,
         hand,
+        hand_height,
+        pallets,
     }))
 }
 
@@ -216,20 +227,21 @@ impl World {
     }
 
     /// Moves the human's hand by one control tick with velocity (vx, vy, yaw rate) in its own
-    /// heading frame.
+    /// heading frame, at its height above the ground under the human.
     pub fn move_human(&mut self, cmd: [f64; 3], dt: f64) {
         let Some(p) = self.payload.as_mut() else {
             return;
         };
         let Some(m) = p.hand_mocap else { return };
-        let [x, y, z, yaw] = p.hand;
+        let [x, y, _, yaw] = p.hand;
         let (s, c) = yaw.sin_cos();
-        let h = [
+        let (x, y, yaw) = (
             x + dt * (c * cmd[0] - s * cmd[1]),
             y + dt * (s * cmd[0] + c * cmd[1]),
-            z,
             yaw + dt * cmd[2],
-        ];
+        );
+        let z = p.hand_height + stride_ground(&p.pallets, x, y, yaw);
+        let h = [x, y, z, yaw];
         p.hand = h;
         self.data.mocap_pos_mut()[m] = [h[0], h[1], h[2]];
         self.data.mocap_quat_mut()[m] = [(h[3] / 2.0).cos(), 0.0, 0.0, (h[3] / 2.0).sin()];
