@@ -163,14 +163,15 @@ impl ArmModel {
         let jw = rot * self.jacobian(&pose);
         let jw_inv = jw.try_inverse()?;
         let k = jw_inv.transpose() * Matrix3::from_diagonal(&Vector3::from(self.k_s)) * jw_inv;
+        let f_world = rot * f_b;
         Some(ArmWrench {
             f_tip_b: f_b,
-            f_world: rot * f_b,
+            f_world,
             tau_world: rot * rel.cross(&f_b),
             tip_world: base_pos + rot * pose.tip,
             tip_rel_com_b: rel,
             k_bar_xy: [k[(0, 0)], k[(1, 1)]],
-            k_gravity: (-(rot * f_b).z).max(0.0) / self.de.norm(),
+            k_gravity: (-f_world.z).max(0.0) / self.de.norm(),
         })
     }
 

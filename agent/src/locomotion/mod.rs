@@ -134,19 +134,15 @@ impl Locomotion {
 
     /// Eq. (12)-(14)'s disturbance model (with the payload's gravity stiffness if asked).
     fn disturbance(&self, est: &Estimate, arm: Option<&ArmWrench>, ground: f64) -> Disturbance {
-        let gravity = |w: &ArmWrench| {
-            if self.settings.mpc.payload_gravity_stiffness {
-                w.k_gravity
-            } else {
-                0.0
-            }
-        };
+        let gravity = self.settings.mpc.payload_gravity_stiffness;
         match arm.filter(|_| self.pacc()) {
             None => Disturbance::default(),
             Some(w) => Disturbance {
                 f0: w.f_world,
                 tau0: w.tau_world,
-                k_bar_xy: w.k_bar_xy.map(|k| k + gravity(w)),
+                k_bar_xy: w
+                    .k_bar_xy
+                    .map(|k| if gravity { k + w.k_gravity } else { k }),
                 r0: est.com,
                 psi0: est.rpy.z,
                 dist_sq: (w.tip_world - est.com).norm_squared(),

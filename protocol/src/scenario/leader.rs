@@ -148,9 +148,7 @@ impl Scenario {
                     ));
                 }
                 if let Some(h) = self.leader.hand_height_m {
-                    if !(h.is_finite()
-                        && (HAND_HEIGHT_RANGE_M.0..=HAND_HEIGHT_RANGE_M.1).contains(&h))
-                    {
+                    if !(HAND_HEIGHT_RANGE_M.0..=HAND_HEIGHT_RANGE_M.1).contains(&h) {
                         return Err(invalid(
                             "leader.hand_height_m",
                             format!(
