@@ -237,6 +237,7 @@ fn run_one(
             launch: launch.clone(),
             port: None,
             teleop: false,
+            foxglove: None,
             quiet,
         },
         shutdown,

@@ -43,3 +43,5 @@ pub mod sweep;
 #[cfg(test)]
 mod test_support;
 pub mod truth_join;
+pub mod view;
+pub mod view_scene;

@@ -5,7 +5,9 @@
 //! tick side by side: the row waits for its truth ([`crate::truth_join`]) before it is written.
 
 use crate::truth_join::{Joined, TruthJoin};
+use crate::view::View;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, Telemetry};
+use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -22,66 +24,10 @@ pub const GROUND_TRUTH_HEADER: &str =
 pub const PAYLOAD_HEADER: &str =
     "tick,sim_time_s,x_m,y_m,z_m,bottom_z_m,clearance_m,touching_ground,human_x_m,human_y_m,human_z_m,human_yaw_rad";
 
-/// An MCAP recording (Foxglove opens it): one JSON channel per robot and message kind, plus the
-/// payload, stamped with simulated time.
-struct Mcap {
-    writer: mcap::Writer<BufWriter<File>>,
-    schema: u16,
-    channels: BTreeMap<String, u16>,
-    sequence: u32,
-}
-
-impl Mcap {
-    fn create(path: &Path) -> Option<Self> {
-        let mut writer = mcap::Writer::new(BufWriter::new(File::create(path).ok()?)).ok()?;
-        let schema = writer
-            .add_schema("pacc.json", "jsonschema", br#"{"type":"object"}"#)
-            .ok()?;
-        Some(Self {
-            writer,
-            schema,
-            channels: BTreeMap::new(),
-            sequence: 0,
-        })
-    }
-
-    fn write<T: serde::Serialize>(&mut self, topic: &str, t_s: f64, msg: &T) -> bool {
-        let channel = match self.channels.get(topic) {
-            Some(c) => *c,
-            None => match self
-                .writer
-                .add_channel(self.schema, topic, "json", &BTreeMap::new())
-            {
-                Ok(c) => {
-                    self.channels.insert(topic.to_string(), c);
-                    c
-                }
-                Err(_) => return false,
-            },
-        };
-        let Ok(data) = serde_json::to_vec(msg) else {
-            return false;
-        };
-        self.sequence += 1;
-        let ns = (t_s.max(0.0) * 1e9) as u64;
-        let header = mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence: self.sequence,
-            log_time: ns,
-            publish_time: ns,
-        };
-        let ok = self.writer.write_to_known_channel(&header, &data).is_ok();
-        // Bound what a killed recorder loses: close the chunk now and then.
-        if self.sequence.is_multiple_of(2000) {
-            let _ = self.writer.flush();
-        }
-        ok
-    }
-}
-
 /// Writes the CSVs and the MCAP recording of a run into its output folder.
 pub struct Recorder {
-    mcap: Option<Mcap>,
+    /// `run.mcap` and the live Foxglove server (None if the MCAP file could not be made).
+    view: Option<View>,
     dir: PathBuf,
     payload: Option<BufWriter<File>>,
     /// (t, longitudinal force) per robot, for the analysis.
@@ -208,10 +154,20 @@ fn estimate_and_truth(t: &Telemetry, g: Option<&GroundTruth>) -> String {
 }
 
 impl Recorder {
-    /// A recorder writing into `dir`.
-    pub fn new(dir: &Path) -> Self {
-        Self {
-            mcap: Mcap::create(&dir.join("run.mcap")),
+    /// A recorder writing into `dir`, and serving the run live on Foxglove's WebSocket on
+    /// loopback `live_port` if given (an error if that server cannot start).
+    pub fn new(dir: &Path, live_port: Option<u16>) -> anyhow::Result<Self> {
+        let mcap = dir.join("run.mcap");
+        let view = match View::new(Some(&mcap), live_port) {
+            Ok(v) => Some(v),
+            Err(e) if live_port.is_some() => return Err(e),
+            Err(e) => {
+                tracing::warn!("no run.mcap: {e:#}");
+                None
+            }
+        };
+        Ok(Self {
+            view,
             dir: dir.to_path_buf(),
             payload: None,
             force_series: BTreeMap::new(),
@@ -221,6 +177,25 @@ impl Recorder {
             telemetry: BTreeMap::new(),
             truth: BTreeMap::new(),
             write_errors: 0,
+        })
+    }
+
+    /// The live Foxglove server's port, if one serves the run.
+    pub fn live_port(&self) -> Option<u16> {
+        self.view.as_ref().and_then(View::live_port)
+    }
+
+    /// Records what the scene's bodies look like (for the 3D view).
+    pub fn scene_model(&mut self, m: SceneModel) {
+        if let Some(v) = self.view.as_mut() {
+            v.scene_model(m);
+        }
+    }
+
+    /// Records where every body is (for the 3D view).
+    pub fn body_poses(&mut self, p: BodyPoses) {
+        if let Some(v) = self.view.as_mut() {
+            v.body_poses(p);
         }
     }
 
@@ -242,10 +217,8 @@ impl Recorder {
 
     /// Records one telemetry message; its CSV row is written once the truth of its tick is in.
     pub fn telemetry(&mut self, t: &Telemetry) {
-        if let Some(m) = self.mcap.as_mut() {
-            if !m.write(&format!("/robot/{}/telemetry", t.robot), t.sim_time_s, t) {
-                self.write_errors += 1;
-            }
+        if let Some(v) = self.view.as_mut() {
+            v.telemetry(t);
         }
         self.force_series
             .entry(t.robot.0)
@@ -285,10 +258,8 @@ impl Recorder {
 
     /// Records one ground-truth message, and writes the telemetry rows that waited for it.
     pub fn ground_truth(&mut self, g: &GroundTruth) {
-        if let Some(m) = self.mcap.as_mut() {
-            if !m.write(&format!("/robot/{}/ground_truth", g.robot), g.sim_time_s, g) {
-                self.write_errors += 1;
-            }
+        if let Some(v) = self.view.as_mut() {
+            v.ground_truth(g);
         }
         let [x, y, z] = g.base_pos_m;
         let [r, p, yaw] = g.base_rpy_rad;
@@ -320,10 +291,8 @@ impl Recorder {
 
     /// Records one payload ground-truth message.
     pub fn payload(&mut self, p: &PayloadTruth) {
-        if let Some(m) = self.mcap.as_mut() {
-            if !m.write("/payload", p.sim_time_s, p) {
-                self.write_errors += 1;
-            }
+        if let Some(v) = self.view.as_mut() {
+            v.payload(p);
         }
         if self.payload.is_none() {
             let f = File::create(self.dir.join("payload.csv"))
@@ -358,8 +327,9 @@ impl Recorder {
 
     /// Finishes the MCAP recording (writes its summary and index).
     pub fn finish(&mut self) {
-        if let Some(mut m) = self.mcap.take() {
-            if m.writer.finish().is_err() {
+        if let Some(mut v) = self.view.take() {
+            if let Err(e) = v.finish() {
+                tracing::warn!("{e:#}");
                 self.write_errors += 1;
             }
         }

@@ -65,6 +65,7 @@ impl fmt::Display for WorldName {
 /// The id of one robot, unique within a world.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(transparent)]
+#[cfg_attr(feature = "json-schema", derive(schemars::JsonSchema))]
 pub struct RobotId(pub u16);
 
 impl RobotId {

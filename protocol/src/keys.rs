@@ -135,6 +135,16 @@ impl Keys {
         format!("{}/diag/payload", self.prefix())
     }
 
+    /// `pacc/<world>/diag/scene/model`: what the simulated scene's bodies look like.
+    pub fn scene_model(&self) -> String {
+        format!("{}/diag/scene/model", self.prefix())
+    }
+
+    /// `pacc/<world>/diag/scene/poses`: where every simulated body is.
+    pub fn body_poses(&self) -> String {
+        format!("{}/diag/scene/poses", self.prefix())
+    }
+
     /// `pacc/<world>/diag/report`: the sim-server's end-of-run report.
     pub fn sim_report(&self) -> String {
         format!("{}/diag/report", self.prefix())

@@ -8,6 +8,7 @@ pub mod agent_to_sim;
 pub mod clock;
 pub mod leader;
 pub mod report;
+pub mod scene;
 pub mod sim_to_agent;
 
 /// Number of legs of the robot.

@@ -34,6 +34,7 @@ use pacc_protocol::messages::report::{
     AgentReport, FallPoint, GroundTruth, PayloadStats, PayloadTruth, RobotStats, SimReport,
     Telemetry,
 };
+use pacc_protocol::messages::scene::{BodyPoses, GeomShape, SceneGeom, SceneHook, SceneModel};
 use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame, SimToAgent};
 use pacc_protocol::scenario::{Role, StepMode};
 use pacc_protocol::{decode, encode, DecodeError, RobotId, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
@@ -332,6 +333,57 @@ impl Received for AgentReport {}
 impl Received for GroundTruth {}
 impl Received for PayloadTruth {}
 impl Received for SimReport {}
+impl Received for SceneModel {
+    fn received(&self) {
+        let _ = self.validate();
+    }
+}
+impl Received for BodyPoses {
+    fn received(&self) {
+        let _ = self.validate();
+    }
+}
+
+fn scene_model() -> SceneModel {
+    SceneModel {
+        bodies: vec!["world".into(), "r0_trunk".into()],
+        geoms: vec![
+            SceneGeom {
+                body: 0,
+                shape: GeomShape::Plane { half_m: 10.0 },
+                pos_m: [0.0; 3],
+                quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+                rgba: [0.5, 0.5, 0.5, 1.0],
+            },
+            SceneGeom {
+                body: 1,
+                shape: GeomShape::Capsule {
+                    radius_m: 0.02,
+                    half_length_m: 0.125,
+                },
+                pos_m: [0.0, 0.0, -0.125],
+                quat_wxyz: [0.0, 1.0, 0.0, 0.0],
+                rgba: [0.25, 0.25, 0.28, 1.0],
+            },
+        ],
+        hooks: vec![SceneHook {
+            robot: RobotId(0),
+            body: 1,
+            pos_m: [0.5, 0.0, 0.25],
+        }],
+    }
+}
+
+fn body_poses() -> BodyPoses {
+    BodyPoses {
+        tick: 500,
+        sim_time_s: 1.0,
+        poses: vec![
+            [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            [0.5, -0.25, 0.375, 1.0, 0.0, 0.0, 0.0],
+        ],
+    }
+}
 
 fn decode_reencode<T: Serialize + DeserializeOwned + Received>(
     bytes: &[u8],
@@ -368,6 +420,8 @@ fn kinds() -> Vec<Kind> {
         kind("GroundTruth", &[ground_truth()]),
         kind("PayloadTruth", &[payload_truth(), payload_truth_alone()]),
         kind("SimReport", &[sim_report(), sim_report_completed()]),
+        kind("SceneModel", &[scene_model()]),
+        kind("BodyPoses", &[body_poses()]),
     ]
 }
 

@@ -237,8 +237,7 @@ fn assert_follower_reads_only_its_own_keys(out: &Path) {
     );
 }
 
-/// The run's MCAP recording holds every robot's telemetry and ground truth, the Fig. 5 plot is a
-/// PNG, and so is the snapshot strip.
+/// The Fig. 5 plot is a PNG, and so is the snapshot strip; the MCAP recording is Foxglove's.
 fn assert_recordings(out: &Path, ids: &[u16]) {
     let png = std::fs::read(out.join("fig5.png")).expect("fig5.png");
     assert!(
@@ -252,28 +251,127 @@ fn assert_recordings(out: &Path, ids: &[u16]) {
     let width = u32::from_be_bytes([strip[16], strip[17], strip[18], strip[19]]);
     let height = u32::from_be_bytes([strip[20], strip[21], strip[22], strip[23]]);
     assert_eq!((width, height), (6 * 480, 360));
+    assert_foxglove_recording(out, ids);
+}
+
+/// `run.mcap` as Foxglove reads it: the typed telemetry, ground truth and payload channels
+/// (JSON with their JSON Schemas), every body's transforms at ≥ 30 Hz (the trunks' matching the
+/// ground-truth CSV), the bodies' geoms and each robot's markers (Foxglove's protobuf schemas).
+fn assert_foxglove_recording(out: &Path, ids: &[u16]) {
+    use foxglove::messages::{FrameTransforms, SceneUpdate};
+    use foxglove::Decode;
     let bytes = std::fs::read(out.join("run.mcap")).expect("run.mcap");
     let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    let mut schemas = std::collections::BTreeMap::<String, (String, String)>::new();
+    let mut trunks = std::collections::BTreeMap::<u16, Vec<(f64, [f64; 3])>>::new();
+    let mut geoms = 0;
     for m in mcap::MessageStream::new(&bytes).expect("mcap") {
         let m = m.expect("mcap message");
-        let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
-        assert!(v.is_object());
-        *counts.entry(m.channel.topic.clone()).or_default() += 1;
-    }
-    for id in ids {
-        for kind in ["telemetry", "ground_truth"] {
-            let n = counts
-                .get(&format!("/robot/{id}/{kind}"))
-                .copied()
-                .unwrap_or(0);
-            assert!(
-                n > 1000,
-                "/robot/{id}/{kind}: {n} messages in the recording"
-            );
+        let topic = m.channel.topic.clone();
+        *counts.entry(topic.clone()).or_default() += 1;
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
+        schemas.insert(
+            topic.clone(),
+            (schema.name.clone(), m.channel.message_encoding.clone()),
+        );
+        let t = m.log_time as f64 * 1e-9;
+        match schema.name.as_str() {
+            "foxglove.FrameTransforms" => {
+                let tf = FrameTransforms::decode(&m.data[..]).expect("FrameTransforms");
+                for f in tf.transforms {
+                    let id = f
+                        .child_frame_id
+                        .strip_prefix('r')
+                        .and_then(|r| r.strip_suffix("_trunk"))
+                        .and_then(|r| r.parse::<u16>().ok());
+                    if let (Some(id), Some(p)) = (id, f.translation) {
+                        trunks.entry(id).or_default().push((t, [p.x, p.y, p.z]));
+                    }
+                }
+            }
+            "foxglove.SceneUpdate" => {
+                let u = SceneUpdate::decode(&m.data[..]).expect("SceneUpdate");
+                if topic != "/scene" {
+                    continue;
+                }
+                geoms = u
+                    .entities
+                    .iter()
+                    .map(|e| e.cubes.len() + e.spheres.len() + e.cylinders.len())
+                    .sum();
+            }
+            _ => {
+                assert_eq!(m.channel.message_encoding, "json", "{topic}");
+                let v: Value = serde_json::from_slice(&m.data).expect("JSON message");
+                assert!(v.is_object(), "{topic}");
+            }
         }
     }
-    assert!(
-        counts.get("/payload").copied().unwrap_or(0) > 1000,
-        "{counts:?}"
-    );
+    let duration = trunks
+        .values()
+        .next()
+        .and_then(|v| v.last())
+        .expect("transforms")
+        .0;
+    let at_least = |topic: &str, n: f64| {
+        let got = counts.get(topic).copied().unwrap_or(0);
+        assert!(
+            got as f64 >= n,
+            "{topic}: {got} messages, expected ≥ {n}: {counts:?}"
+        );
+    };
+    at_least("/tf", 30.0 * duration);
+    at_least("/scene", duration.floor());
+    at_least("/payload", 30.0 * duration);
+    assert_eq!(schemas["/tf"].0, "foxglove.FrameTransforms");
+    assert_eq!(schemas["/scene"].0, "foxglove.SceneUpdate");
+    // Trunks, legs, arms, the payload, the floor: a scene, not a stub.
+    assert!(geoms > 40, "{geoms} geoms in the scene");
+    for id in ids {
+        for kind in ["telemetry", "ground_truth"] {
+            at_least(&format!("/robot/{id}/{kind}"), 30.0 * duration);
+        }
+        at_least(&format!("/robot/{id}/markers"), 30.0 * duration);
+        assert_eq!(
+            schemas[&format!("/robot/{id}/markers")].0,
+            "foxglove.SceneUpdate"
+        );
+        let (name, encoding) = &schemas[&format!("/robot/{id}/telemetry")];
+        assert!(
+            name.ends_with("Telemetry") && encoding == "json",
+            "{name} {encoding}"
+        );
+        // The trunk's transform is the simulator's truth: it matches the ground-truth CSV.
+        let csv = std::fs::read_to_string(out.join(format!("robot-{id}-ground-truth.csv")))
+            .expect("ground truth CSV");
+        let truth: Vec<(f64, [f64; 3])> = csv
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let c: Vec<f64> = l.split(',').take(5).map(|x| x.parse().unwrap()).collect();
+                (c[1], [c[2], c[3], c[4]])
+            })
+            .collect();
+        let tf = &trunks[id];
+        let mut matched = 0;
+        for (t, p) in tf {
+            if let Some((_, q)) = truth.iter().find(|(tt, _)| (tt - t).abs() < 1e-6) {
+                let d = (0..3).map(|k| (p[k] - q[k]).abs()).fold(0.0, f64::max);
+                assert!(
+                    d < 1e-4,
+                    "robot {id} at {t} s: transform {p:?}, truth {q:?}"
+                );
+                matched += 1;
+            }
+        }
+        assert!(
+            matched as f64 > 0.9 * truth.len() as f64,
+            "{matched} of {} matched",
+            truth.len()
+        );
+    }
 }

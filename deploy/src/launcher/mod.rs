@@ -53,6 +53,10 @@ pub struct RunArgs {
     /// Drive the leader from this terminal.
     #[arg(long)]
     pub teleop: bool,
+    /// Serve the run live to Foxglove on its WebSocket, on loopback (ws://127.0.0.1:PORT;
+    /// 8765 when the port is left out).
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
+    pub foxglove: Option<u16>,
     /// No progress bar (runs side by side in `pacc sweep --jobs`).
     #[arg(skip)]
     pub quiet: bool,
@@ -128,7 +132,10 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
 
     let (session, child_net) = open_network(args)?;
     let (_subscriptions, mut inbox) = reports::subscribe(&session, &keys)?;
-    let recorder = Recorder::new(&args.out);
+    let recorder = Recorder::new(&args.out, args.foxglove)?;
+    if let Some(port) = recorder.live_port() {
+        tracing::info!("Foxglove: open a connection to ws://127.0.0.1:{port}");
+    }
 
     let snapshots_json = std::path::absolute(args.out.join("snapshots.json"))?;
     let specs = ChildPlan {

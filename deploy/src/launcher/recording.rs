@@ -33,6 +33,8 @@ impl Observer for Recording {
             Record::Telemetry(t) => self.recorder.telemetry(&t),
             Record::Truth(g) => self.recorder.ground_truth(&g),
             Record::Payload(p) => self.recorder.payload(&p),
+            Record::SceneModel(m) => self.recorder.scene_model(*m),
+            Record::Poses(p) => self.recorder.body_poses(p),
             Record::Bad(key, why) => {
                 let bad = &mut self.bad;
                 self.progress.suspend(|| bad.record(&key, &why));

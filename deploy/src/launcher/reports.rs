@@ -8,6 +8,7 @@ use pacc_protocol::messages::clock::Clock;
 use pacc_protocol::messages::report::{
     AgentReport, GroundTruth, PayloadTruth, SimReport, Telemetry,
 };
+use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
 use pacc_runtime::net::zenoh_error;
 use std::sync::mpsc;
 use zenoh::Wait;
@@ -27,6 +28,10 @@ pub enum Record {
     Agent(AgentReport),
     /// The sim-server's clock.
     Clock(Clock),
+    /// What the scene's bodies look like.
+    SceneModel(Box<SceneModel>),
+    /// Where every body is.
+    Poses(BodyPoses),
     /// A message that did not decode: key and reason (counted and logged by the recorder).
     Bad(String, String),
 }
@@ -73,7 +78,15 @@ pub fn subscribe(
             .wait()
             .map_err(zenoh_error)?,
     );
-    let streams: [(String, Forward); 4] = [
+    let streams: [(String, Forward); 6] = [
+        (
+            keys.scene_model(),
+            forward::<SceneModel>(tx.clone(), |m| Record::SceneModel(Box::new(m))),
+        ),
+        (
+            keys.body_poses(),
+            forward::<BodyPoses>(tx.clone(), Record::Poses),
+        ),
         (keys.clock(), forward::<Clock>(tx.clone(), Record::Clock)),
         (
             keys.every_robot(RobotChannel::Telemetry),

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// What an agent's controller is doing at one tick (published every few ticks).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "json-schema", derive(schemars::JsonSchema))]
 pub struct Telemetry {
     /// The robot.
     pub robot: RobotId,
@@ -121,6 +122,7 @@ pub const GROUND_TRUTH_EVERY_TICKS: u64 = 10;
 
 /// Simulator ground truth of one robot (published every few ticks, for recording).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "json-schema", derive(schemars::JsonSchema))]
 pub struct GroundTruth {
     /// The robot.
     pub robot: RobotId,
@@ -140,6 +142,7 @@ pub struct GroundTruth {
 
 /// Simulator ground truth of the payload and the simulated human, on `pacc/<world>/diag/payload`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "json-schema", derive(schemars::JsonSchema))]
 pub struct PayloadTruth {
     /// Tick.
     pub tick: u64,

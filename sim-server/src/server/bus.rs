@@ -8,6 +8,7 @@ use pacc_protocol::messages::agent_to_sim::JointCommand;
 use pacc_protocol::messages::clock::Clock;
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, SimReport};
+use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
 use pacc_protocol::messages::sim_to_agent::{SensorFrame, SimToAgent};
 use pacc_protocol::RobotId;
 use std::time::{Duration, Instant};
@@ -44,6 +45,10 @@ pub trait Bus {
     fn publish_ground_truth(&mut self, idx: usize, truth: &GroundTruth) -> Result<()>;
     /// Publishes the payload's ground truth (diagnostics).
     fn publish_payload_truth(&mut self, truth: &PayloadTruth) -> Result<()>;
+    /// Publishes what the scene's bodies look like (for viewers).
+    fn publish_scene_model(&mut self, model: &SceneModel) -> Result<()>;
+    /// Publishes where every body is (for viewers).
+    fn publish_body_poses(&mut self, poses: &BodyPoses) -> Result<()>;
     /// Publishes the end-of-run report; must not be lost.
     fn publish_report(&mut self, report: &SimReport) -> Result<()>;
 }
@@ -80,6 +85,10 @@ pub trait SimWorld {
     fn move_human(&mut self, cmd: [f64; 3], dt: f64);
     /// The state worth rendering now.
     fn snapshot(&self) -> Snapshot;
+    /// What the bodies look like.
+    fn scene_model(&self) -> SceneModel;
+    /// Where every body is, stamped `tick`.
+    fn body_poses(&mut self, tick: u64) -> BodyPoses;
     /// The world's MJCF.
     fn xml(&self) -> &str;
 }
@@ -129,6 +138,12 @@ impl SimWorld for World {
     }
     fn snapshot(&self) -> Snapshot {
         World::snapshot(self)
+    }
+    fn scene_model(&self) -> SceneModel {
+        World::scene_model(self)
+    }
+    fn body_poses(&mut self, tick: u64) -> BodyPoses {
+        World::body_poses(self, tick)
     }
     fn xml(&self) -> &str {
         World::xml(self)

@@ -15,6 +15,9 @@ use pacc_protocol::RobotId;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
+/// The scene's model goes out again this often (simulated seconds), for a viewer joining late.
+const SCENE_MODEL_EVERY_S: f64 = 1.0;
+
 impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
     /// Waits until every agent (and the leader, if `wait_for_leader`) is up; why not, if the
     /// wait ended otherwise (shutdown, `startup_timeout_s`).
@@ -58,8 +61,21 @@ impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
     /// After the step that ends tick `ticks - 1`: the payload's and every robot's statistics,
     /// their ground truth every [`GROUND_TRUTH_EVERY_TICKS`], the leader's circuit progress.
     pub(super) fn observe(&mut self, ticks: u64) {
-        let world = &*self.world;
         let truth_tick = ticks.is_multiple_of(GROUND_TRUTH_EVERY_TICKS);
+        if truth_tick {
+            let poses = self.world.body_poses(ticks);
+            let _ = self.bus.publish_body_poses(&poses);
+        }
+        let world = &*self.world;
+        if truth_tick {
+            let (model, due_s) = &mut self.scene;
+            if world.time_s() >= *due_s {
+                let _ = self
+                    .bus
+                    .publish_scene_model(model.get_or_insert_with(|| world.scene_model()));
+                *due_s = world.time_s() + SCENE_MODEL_EVERY_S;
+            }
+        }
         let hook_forces = world.hook_forces();
         if let Some(ps) = world.payload_state() {
             if let Some(st) = self.payload_stats.as_mut() {

@@ -31,6 +31,7 @@ use pacc_protocol::keys::Keys;
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
 use pacc_protocol::messages::report::{PayloadStats, SimReport};
+use pacc_protocol::messages::scene::SceneModel;
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::scenario::{Payload, Scenario, StepMode};
 use pacc_runtime::process::Shutdown;
@@ -95,6 +96,7 @@ pub fn run<B: Bus, W: SimWorld>(
         intake,
         payload_stats: payload_stats(&scenario.payload),
         circuit: CircuitProgress::new(&scenario.terrain),
+        scene: (None, 0.0),
         snapshot_ticks: snapshot_ticks(scenario.total_ticks(), options.snapshots),
         snapshots,
         next_wall: now,
@@ -152,6 +154,8 @@ struct Loop<'a, B, W> {
     has_human: bool,
     payload_stats: Option<PayloadStats>,
     circuit: CircuitProgress,
+    /// The scene's model (published once a simulated second) and when it is next due.
+    scene: (Option<SceneModel>, f64),
     snapshot_ticks: Vec<u64>,
     snapshots: SnapshotFile,
     /// When the next tick may start: real time, and lockstep while an agent is gone.

@@ -7,6 +7,7 @@ use pacc_protocol::encode;
 use pacc_protocol::keys::RobotChannel;
 use pacc_protocol::messages::leader::VelocityWindow;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth};
+use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
 use pacc_protocol::messages::sim_to_agent::{Imu, SensorFrame};
 use pacc_protocol::RobotId;
 
@@ -104,6 +105,20 @@ impl SimWorld for FakeWorld {
     fn move_human(&mut self, cmd: [f64; 3], _dt: f64) {
         self.human_moves.push(cmd);
     }
+    fn scene_model(&self) -> SceneModel {
+        SceneModel {
+            bodies: vec!["world".into()],
+            geoms: Vec::new(),
+            hooks: Vec::new(),
+        }
+    }
+    fn body_poses(&mut self, tick: u64) -> BodyPoses {
+        BodyPoses {
+            tick,
+            sim_time_s: self.time_s(),
+            poses: vec![[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]],
+        }
+    }
     fn snapshot(&self) -> Snapshot {
         Snapshot {
             time_s: self.time_s(),
@@ -137,6 +152,9 @@ struct FakeBus {
     goodbyes: Vec<(usize, String)>,
     clocks: Vec<Clock>,
     truths: usize,
+    /// Ticks of the body poses published, and how many scene models.
+    poses: Vec<u64>,
+    scene_models: usize,
     reports: Vec<SimReport>,
 }
 
@@ -162,6 +180,8 @@ impl FakeBus {
             goodbyes: Vec::new(),
             clocks: Vec::new(),
             truths: 0,
+            poses: Vec::new(),
+            scene_models: 0,
             reports: Vec::new(),
         }
     }
@@ -223,6 +243,14 @@ impl Bus for FakeBus {
         Ok(())
     }
     fn publish_payload_truth(&mut self, _truth: &PayloadTruth) -> Result<()> {
+        Ok(())
+    }
+    fn publish_scene_model(&mut self, _model: &SceneModel) -> Result<()> {
+        self.scene_models += 1;
+        Ok(())
+    }
+    fn publish_body_poses(&mut self, poses: &BodyPoses) -> Result<()> {
+        self.poses.push(poses.tick);
         Ok(())
     }
     fn publish_report(&mut self, report: &SimReport) -> Result<()> {
@@ -455,6 +483,8 @@ fn the_episode_ends_at_its_duration_with_the_report_published() {
     assert_eq!(r.robots.len(), 2);
     assert_eq!(bus.frames.len(), 40);
     assert_eq!(bus.truths, 2 * 2, "ground truth every 10 ticks");
+    assert_eq!(bus.poses, vec![10, 20], "the bodies' poses with it");
+    assert_eq!(bus.scene_models, 1, "the scene's model at the start");
     let last = bus.clocks.last().unwrap();
     assert_eq!((last.state, last.tick), (RunState::Finished, 20));
     let bye = |i| (i, "run complete".to_string());

@@ -8,6 +8,7 @@ use pacc_protocol::encode;
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::messages::clock::Clock;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, SimReport};
+use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
 use pacc_protocol::messages::sim_to_agent::SimToAgent;
 use pacc_protocol::scenario::{Scenario, StepMode};
 use pacc_protocol::RobotId;
@@ -30,6 +31,7 @@ pub struct ZenohBus<'s> {
     truth_pubs: Vec<Publisher<'s>>,
     clock_pub: Publisher<'s>,
     payload_pub: Publisher<'s>,
+    poses_pub: Publisher<'s>,
     _token: LivelinessToken,
 }
 
@@ -122,6 +124,10 @@ impl<'s> ZenohBus<'s> {
             .declare_publisher(keys.payload_truth())
             .wait()
             .map_err(zenoh_error)?;
+        let poses_pub = session
+            .declare_publisher(keys.body_poses())
+            .wait()
+            .map_err(zenoh_error)?;
         let token = session
             .liveliness()
             .declare_token(keys.alive_sim())
@@ -136,6 +142,7 @@ impl<'s> ZenohBus<'s> {
             truth_pubs,
             clock_pub,
             payload_pub,
+            poses_pub,
             _token: token,
         })
     }
@@ -178,6 +185,20 @@ impl Bus for ZenohBus<'_> {
     fn publish_payload_truth(&mut self, truth: &PayloadTruth) -> Result<()> {
         self.payload_pub
             .put(encode(truth))
+            .wait()
+            .map_err(zenoh_error)
+    }
+
+    fn publish_scene_model(&mut self, model: &SceneModel) -> Result<()> {
+        self.session
+            .put(self.keys.scene_model(), encode(model))
+            .wait()
+            .map_err(zenoh_error)
+    }
+
+    fn publish_body_poses(&mut self, poses: &BodyPoses) -> Result<()> {
+        self.poses_pub
+            .put(encode(poses))
             .wait()
             .map_err(zenoh_error)
     }

@@ -7,12 +7,14 @@
 //! - `payload`: the payload's state, the terrain beneath it, the hook forces, the human.
 //! - `kinematics`: poses, centres of mass and Jacobians for the tests against the agent's
 //!   models.
+//! - `scene`: what the bodies look like and where they are, for viewers.
 //! - `snapshot`: instants of a run worth rendering.
 
 mod handles;
 mod kinematics;
 mod noise;
 mod payload;
+mod scene;
 mod sensors;
 mod snapshot;
 
@@ -57,6 +59,9 @@ pub struct BasePose {
 pub struct World {
     xml: String,
     data: MjData<Arc<MjModel>>,
+    /// Scratch state for the viewers' body poses: the kinematics of the current positions,
+    /// computed apart so that the simulation's own state is never touched.
+    view_data: MjData<Arc<MjModel>>,
     robots: Vec<RobotHandles>,
     payload: Option<PayloadHandles>,
     floor_geoms: Vec<usize>,
@@ -134,6 +139,7 @@ impl World {
         }
         Ok(Self {
             xml: xml.to_string(),
+            view_data: MjData::new(model.clone()),
             data,
             robots,
             payload,
