@@ -8,5 +8,5 @@ cd "$(dirname "$0")/.."
 out=${1:-out/main}
 deploy/install-mujoco.sh
 cargo build --release --workspace --bins --locked
-target/release/pacc run deploy/scenarios/rr-rigid-flat.toml --out "$out"
-echo "results: $out/metrics.json, time series $out/robot-*-telemetry.csv, $out/robot-*-ground-truth.csv, $out/payload.csv, logs in $out/logs/"
+target/release/pacc run deploy/scenarios/rr-rigid-flat.toml --out "$out" --video
+echo "results: $out/metrics.json, video $out/run.mp4, Foxglove recording $out/run.mcap, time series $out/robot-*-telemetry.csv, $out/robot-*-ground-truth.csv, $out/payload.csv, logs in $out/logs/"

@@ -238,6 +238,7 @@ fn run_one(
             port: None,
             teleop: false,
             foxglove: None,
+            video: false,
             quiet,
         },
         shutdown,

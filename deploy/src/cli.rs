@@ -38,6 +38,9 @@ pub enum Cmd {
     /// rate and its 95 % interval) and `falls.png`. Exit code 0: every run ran (clean or not);
     /// 1: a run did not complete; 2: a bad campaign file.
     Campaign(CampaignArgs),
+    /// Render a run's video, `<RUN_DIR>/run.mp4` (H.264, real speed, the camera following the
+    /// team), from the states it recorded.
+    Render(RenderArgs),
     /// Merge the output folders of a campaign's shards into one campaign.json / campaign.md /
     /// falls.png, referring to the shards' runs. Exit code 1 when runs are missing.
     CampaignMerge(MergeArgs),
@@ -120,6 +123,10 @@ pub fn execute(cmd: Cmd, shutdown: &Shutdown) -> Ending {
             Err(e) => Ending::error(&e),
         },
         Cmd::Run(args) => run_ending(&args, launcher::run(&args, shutdown)),
+        Cmd::Render(args) => match render(&args) {
+            Ok(mp4) => Ending::ok(format!("{}\n", mp4.display())),
+            Err(e) => Ending::error(&e),
+        },
     }
 }
 
@@ -136,6 +143,29 @@ pub fn campaign_ending(doc: &CampaignDoc, out: &std::path::Path, dry_run: bool) 
         stdout: format!("{}in {}\n", doc.markdown(), out.display()),
         stderr: String::new(),
     }
+}
+
+/// `pacc render`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct RenderArgs {
+    /// A run's output folder.
+    pub run_dir: std::path::PathBuf,
+    /// Folder holding pacc-video (default: this binary's folder).
+    #[arg(long)]
+    pub bin_dir: Option<std::path::PathBuf>,
+}
+
+/// Renders a run's video; returns its path.
+fn render(args: &RenderArgs) -> Result<std::path::PathBuf> {
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()?
+            .parent()
+            .ok_or_else(|| anyhow::anyhow!("pacc has no folder"))?
+            .to_path_buf(),
+    };
+    launcher::outputs::render_video(&bin_dir, &args.run_dir)?;
+    Ok(args.run_dir.join(launcher::outputs::VIDEO_FILE))
 }
 
 /// How `pacc run` ends with `result`.

@@ -10,6 +10,7 @@
 //!   re-exported from `pacc_protocol::circuit` (pure Rust, shared with the launcher's plots).
 //! - [`mjcf`]: the scenario → MJCF text (pure; unit-tested without MuJoCo).
 //! - [`world`]: the compiled MuJoCo world: sensors, torques, stepping.
+//! - [`render`], [`video`]: offscreen pictures of recorded states, and `run.mp4` (H.264).
 //! - [`stats`]: per-robot ground-truth statistics (falls, heights, distance).
 //! - [`server`]: the run loop (lockstep / real time) with its I/O injected, its Zenoh adapter,
 //!   and the end-of-run report.
@@ -17,6 +18,8 @@
 pub use pacc_protocol::circuit;
 pub mod mjcf;
 pub mod names;
+pub mod render;
 pub mod server;
 pub mod stats;
+pub mod video;
 pub mod world;

@@ -35,6 +35,12 @@ struct Cli {
     /// Number of snapshots.
     #[arg(long, default_value_t = 6)]
     snapshot_count: usize,
+    /// Record the run's states for a video into this file (render it with `pacc-video`).
+    #[arg(long)]
+    frames: Option<PathBuf>,
+    /// Video frames per simulated second.
+    #[arg(long, default_value_t = 30.0)]
+    frames_per_s: f64,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -60,11 +66,20 @@ fn simulate(cli: Cli) -> Result<()> {
     let options = SimOptions {
         wait_for_leader: !cli.no_wait_leader,
         snapshots: cli.snapshots.as_ref().map_or(0, |_| cli.snapshot_count),
+        frames_per_s: cli.frames.as_ref().map(|_| cli.frames_per_s),
     };
+    anyhow::ensure!(
+        cli.frames_per_s > 0.0 && cli.frames_per_s <= 120.0,
+        "--frames-per-s {}: between 0 and 120",
+        cli.frames_per_s
+    );
     let out = serve(&session, &Keys::new(world), &scenario, &options, &shutdown)?;
     let report = out.report;
     if let Some(path) = &cli.snapshots {
         write(path, serde_json::to_string(&out.snapshots)?)?;
+    }
+    if let Some(path) = &cli.frames {
+        write(path, serde_json::to_string(&out.frames)?)?;
     }
     if let Some(path) = &cli.report {
         write(path, serde_json::to_string_pretty(&report)?)?;

@@ -78,7 +78,8 @@ fn force_errors(out: &Path, robot: u16) -> [(f64, f64); 2] {
 
 #[test]
 fn rr_rigid_bar_on_flat_ground() {
-    let (m, out) = run("rr-rigid-flat.toml", "carry-rr-rigid");
+    // As the main job runs it (deploy/main-job.sh), with its video.
+    let (m, out) = run_shipped("rr-rigid-flat.toml", "carry-rr-rigid", &["--video"]);
     assert_carried(&m, 0.05);
     let rs = robots(&m).unwrap();
     let (leader, follower) = (&rs[0], &rs[1]);
@@ -100,6 +101,7 @@ fn rr_rigid_bar_on_flat_ground() {
     );
     assert_follower_reads_only_its_own_keys(&out);
     assert_recordings(&out, &[0, 1]);
+    assert_video(&out, f(&m, "sim_time_s"));
     for (id, r) in rs.iter().enumerate() {
         assert_plan_diagnostics(&out, id as u16, r);
     }
@@ -374,4 +376,25 @@ fn assert_foxglove_recording(out: &Path, ids: &[u16]) {
             truth.len()
         );
     }
+}
+
+/// `run.mp4`: an H.264 track of the run at 30 frames a simulated second, real speed.
+fn assert_video(out: &Path, duration_s: f64) {
+    let path = out.join("run.mp4");
+    let file = std::fs::File::open(&path).expect("run.mp4");
+    let size = file.metadata().unwrap().len();
+    let r = mp4::Mp4Reader::read_header(std::io::BufReader::new(file), size).expect("an MP4");
+    let track = r.tracks().values().next().expect("a track");
+    assert_eq!(track.media_type().unwrap(), mp4::MediaType::H264);
+    assert_eq!((track.width(), track.height()), (640, 360));
+    let frames = f64::from(track.sample_count());
+    assert!(
+        (frames - 30.0 * duration_s).abs() <= 2.0,
+        "{frames} frames for {duration_s} s"
+    );
+    let played = r.duration().as_secs_f64();
+    assert!(
+        (played - duration_s).abs() < 0.2,
+        "plays {played} s of {duration_s} s"
+    );
 }

@@ -53,6 +53,9 @@ pub struct RunArgs {
     /// Drive the leader from this terminal.
     #[arg(long)]
     pub teleop: bool,
+    /// Render `run.mp4` after the run (`pacc render OUT` makes it later for any run).
+    #[arg(long)]
+    pub video: bool,
     /// Serve the run live to Foxglove on its WebSocket, on loopback (ws://127.0.0.1:PORT;
     /// 8765 when the port is left out).
     #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
@@ -138,12 +141,14 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     }
 
     let snapshots_json = std::path::absolute(args.out.join("snapshots.json"))?;
+    let frames_json = std::path::absolute(args.out.join(outputs::FRAMES_FILE))?;
     let specs = ChildPlan {
         scenario: &scenario_path,
         world: world.as_str(),
         robots: scenario.robots.iter().map(|r| r.id).collect(),
         net: &child_net,
         snapshots: &snapshots_json,
+        frames: &frames_json,
         duration_s: args.launch.duration_s,
         teleop: args.teleop,
     }
@@ -165,6 +170,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         out: &args.out,
         bin_dir: &bin_dir,
         snapshots_json: &snapshots_json,
+        video: args.video,
     }
     .write(world.as_str(), &scenario, verdict, &recording.recorder)?;
     let _ = session.close().wait();

@@ -17,6 +17,40 @@ pub struct Outputs<'a> {
     pub bin_dir: &'a Path,
     /// The sim-server's snapshots file.
     pub snapshots_json: &'a Path,
+    /// Whether to render `run.mp4`.
+    pub video: bool,
+}
+
+/// The states a run recorded for its video, in its output folder.
+pub const FRAMES_FILE: &str = "frames.json";
+/// The video of a run, in its output folder.
+pub const VIDEO_FILE: &str = "run.mp4";
+
+/// Renders `<run>/run.mp4` from `<run>/frames.json` with `pacc-video` (offscreen GL, H.264).
+pub fn render_video(bin_dir: &Path, run: &Path) -> Result<()> {
+    let frames = run.join(FRAMES_FILE);
+    anyhow::ensure!(
+        frames.exists(),
+        "{} has no {FRAMES_FILE} (not a run's output folder, or a run older than the video)",
+        run.display()
+    );
+    let bin = bin_dir.join("pacc-video");
+    let mp4 = run.join(VIDEO_FILE);
+    let o = Command::new(&bin)
+        .arg(&frames)
+        .arg("--out")
+        .arg(&mp4)
+        .output()
+        .with_context(|| format!("starting {}", bin.display()))?;
+    anyhow::ensure!(
+        o.status.success(),
+        "{} failed ({}): {}",
+        bin.display(),
+        o.status,
+        String::from_utf8_lossy(&o.stderr).trim()
+    );
+    tracing::info!("video: {}", mp4.display());
+    Ok(())
 }
 
 impl Outputs<'_> {
@@ -74,6 +108,11 @@ impl Outputs<'_> {
             self.snapshots_json,
             &self.out.join("snapshots.png"),
         );
+        if self.video {
+            if let Err(e) = render_video(self.bin_dir, self.out) {
+                tracing::warn!("video not rendered: {e:#}");
+            }
+        }
         let path = self.out.join("metrics.json");
         std::fs::write(&path, serde_json::to_string_pretty(&metrics)?)
             .with_context(|| format!("writing {}", path.display()))?;

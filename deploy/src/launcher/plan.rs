@@ -72,6 +72,8 @@ pub struct ChildPlan<'a> {
     pub net: &'a ZenohArgs,
     /// Where the sim-server writes its snapshots (absolute).
     pub snapshots: &'a Path,
+    /// Where the sim-server writes the states for a video (absolute).
+    pub frames: &'a Path,
     /// The duration override, passed on to the sim-server.
     pub duration_s: Option<f64>,
     /// Whether the leader is driven from this terminal.
@@ -84,6 +86,8 @@ impl ChildPlan<'_> {
         let mut sim_extra = vec![
             "--snapshots".to_string(),
             self.snapshots.display().to_string(),
+            "--frames".to_string(),
+            self.frames.display().to_string(),
         ];
         if let Some(d) = self.duration_s {
             sim_extra.extend(["--duration-s".to_string(), d.to_string()]);
@@ -194,6 +198,7 @@ mod tests {
             robots: vec![0, 2],
             net,
             snapshots: Path::new("/o/snapshots.json"),
+            frames: Path::new("/o/frames.json"),
             duration_s,
             teleop,
         }
@@ -223,6 +228,7 @@ mod tests {
             flag(&kids[0].args, "--snapshots"),
             Some("/o/snapshots.json")
         );
+        assert_eq!(flag(&kids[0].args, "--frames"), Some("/o/frames.json"));
         assert_eq!(flag(&kids[0].args, "--duration-s"), Some("3.5"));
         assert_eq!(flag(&kids[2].args, "--robot-id"), Some("2"));
         assert_eq!(kids[2].bin, bins().agent);

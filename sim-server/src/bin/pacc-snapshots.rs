@@ -1,11 +1,9 @@
 //! `pacc-snapshots`: renders the snapshots a `pacc-sim --snapshots FILE` run recorded into one
-//! numbered strip (like the paper's Fig. 4), offscreen through EGL (no GPU or display needed:
-//! Mesa's software rasterizer). Kept apart from the sim-server so that a machine without GL
-//! loses only the pictures, never the run.
+//! numbered strip (like the paper's Fig. 4), offscreen ([`pacc_sim::render`]).
 use anyhow::{Context, Result};
 use clap::Parser;
 use mujoco_rs::prelude::*;
-use mujoco_rs::renderer::MjRenderer;
+use pacc_sim::render::{Frames, TEAM_VIEW};
 use pacc_sim::world::SnapshotFile;
 use std::path::PathBuf;
 
@@ -85,46 +83,14 @@ fn main() -> Result<()> {
         cli.input.display()
     );
     let model = MjModel::from_xml_string(&file.xml).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut data = MjData::new(&model);
-    let mut renderer = MjRenderer::builder()
-        .width(cli.width)
-        .height(cli.height)
-        .rgb(true)
-        .build(&model)
-        .map_err(|e| anyhow::anyhow!("creating the offscreen renderer: {e:?}"))?;
-    let trunks: Vec<usize> = (0..256)
-        .filter_map(|id| model.name_to_id(MjtObjBase::mjOBJ_BODY, &format!("r{id}_trunk")))
-        .collect();
-    let (w, h) = (cli.width as usize, cli.height as usize);
+    let mut frames = Frames::new(&model, cli.width, cli.height)?;
+    let (w, h) = frames.size;
     let n = file.snapshots.len();
     let stride = w * n;
     let mut strip = vec![255u8; stride * h * 3];
     for (i, s) in file.snapshots.iter().enumerate() {
-        data.qpos_mut().copy_from_slice(&s.qpos);
-        for (dst, src) in data.mocap_pos_mut().iter_mut().zip(&s.mocap_pos) {
-            *dst = *src;
-        }
-        for (dst, src) in data.mocap_quat_mut().iter_mut().zip(&s.mocap_quat) {
-            *dst = *src;
-        }
-        data.forward();
-        let mut centre = [0.0; 3];
-        for b in &trunks {
-            let p = data.xpos()[*b];
-            (0..3).for_each(|k| centre[k] += p[k] / trunks.len().max(1) as f64);
-        }
-        let cam = renderer.camera_mut();
-        cam.free();
-        cam.lookat = [centre[0], centre[1], 0.2];
-        cam.distance = 3.2;
-        cam.azimuth = 125.0;
-        cam.elevation = -22.0;
-        renderer
-            .sync_data(&mut data)
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        renderer.render().map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        let rgb = renderer.rgb_flat().context("renderer returned no RGB")?;
-        // mujoco-rs returns the frame top row first.
+        let centre = frames.set_state(s);
+        let rgb = frames.render([centre[0], centre[1], 0.2], TEAM_VIEW)?;
         for row in 0..h {
             let src = &rgb[row * w * 3..(row + 1) * w * 3];
             let dst = (row * stride + i * w) * 3;

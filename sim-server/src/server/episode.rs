@@ -196,6 +196,7 @@ impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
         Ok(RunOutput {
             report,
             snapshots: self.snapshots,
+            frames: self.frames.2,
         })
     }
 }

@@ -47,6 +47,8 @@ pub struct SimOptions {
     pub wait_for_leader: bool,
     /// Record this many evenly spaced snapshots of the run (0: none).
     pub snapshots: usize,
+    /// Record the state this many times a simulated second, for a video (None: not).
+    pub frames_per_s: Option<f64>,
 }
 
 /// What a run returns besides its report.
@@ -55,6 +57,8 @@ pub struct RunOutput {
     pub report: SimReport,
     /// Recorded snapshots with the world's MJCF.
     pub snapshots: SnapshotFile,
+    /// The states recorded for a video, with the world's MJCF.
+    pub frames: SnapshotFile,
 }
 
 /// Builds the MuJoCo world of `scenario` and runs it over `session` until its duration, a
@@ -86,6 +90,7 @@ pub fn run<B: Bus, W: SimWorld>(
         xml: world.xml().to_string(),
         snapshots: Vec::new(),
     };
+    let frames = snapshots.clone();
     let now = bus.now();
     let mut sim = Loop {
         has_human: world.has_human(),
@@ -99,6 +104,7 @@ pub fn run<B: Bus, W: SimWorld>(
         scene: (None, 0.0),
         snapshot_ticks: snapshot_ticks(scenario.total_ticks(), options.snapshots),
         snapshots,
+        frames: (options.frames_per_s.map(|f| 1.0 / f), 0.0, frames),
         next_wall: now,
         max_wait: Duration::ZERO,
         lockstep_timeouts: 0,
@@ -158,6 +164,8 @@ struct Loop<'a, B, W> {
     scene: (Option<SceneModel>, f64),
     snapshot_ticks: Vec<u64>,
     snapshots: SnapshotFile,
+    /// The video's states: the period (None: none recorded), when the next is due, the states.
+    frames: (Option<f64>, f64, SnapshotFile),
     /// When the next tick may start: real time, and lockstep while an agent is gone.
     next_wall: Instant,
     /// Lockstep: the longest wait for a tick's commands.
@@ -223,6 +231,13 @@ impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
             }
             if self.snapshot_ticks.contains(&tick) {
                 self.snapshots.snapshots.push(self.world.snapshot());
+            }
+            if let (Some(period), due, frames) = &mut self.frames {
+                // A hair early: frames due on a tick are not pushed to the next by rounding.
+                if self.world.time_s() >= *due - 1e-9 {
+                    frames.snapshots.push(self.world.snapshot());
+                    *due += *period;
+                }
             }
             self.world.step_tick();
             ticks = tick + 1;

@@ -300,6 +300,7 @@ fn run_on(
     let options = SimOptions {
         wait_for_leader: true,
         snapshots: 0,
+        frames_per_s: None,
     };
     let out = run(bus, &mut world, &keys(), scenario, &options, shutdown).unwrap();
     (world, out)
