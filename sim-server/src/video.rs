@@ -103,7 +103,7 @@ impl VideoWriter {
                     .iter()
                     .map(|b| b.parse().expect("four letters"))
                     .collect(),
-                timescale: 1000,
+                timescale: TIMESCALE,
             };
             let file = self.file.take().context("video already finished")?;
             let mut mp4 = Mp4Writer::write_start(file, &config)?;
@@ -190,7 +190,7 @@ mod tests {
         assert_eq!(track.sample_count(), 45);
         assert_eq!((track.width(), track.height()), (64, 48));
         assert!(
-            (r.duration().as_secs_f64() - 1.5).abs() < 0.05,
+            (r.duration().as_secs_f64() - 1.5).abs() < 1e-3,
             "{:?}",
             r.duration()
         );

@@ -392,9 +392,10 @@ fn assert_video(out: &Path, duration_s: f64) {
         (frames - 30.0 * duration_s).abs() <= 2.0,
         "{frames} frames for {duration_s} s"
     );
+    // At real speed: each frame a thirtieth of a second, the whole as long as the run.
     let played = r.duration().as_secs_f64();
     assert!(
-        (played - duration_s).abs() < 0.2,
-        "plays {played} s of {duration_s} s"
+        (played - frames / 30.0).abs() < 1e-3 && (played - duration_s).abs() < 0.1,
+        "plays {played} s: {frames} frames of a {duration_s} s run"
     );
 }

@@ -25,11 +25,13 @@ impl Proc {
         } else {
             Stdio::null()
         };
-        let child = Command::new(&spec.bin)
-            .args(&spec.args)
+        let mut cmd = Command::new(&spec.bin);
+        cmd.args(&spec.args)
             .stdin(stdin)
             .stdout(log.try_clone()?)
-            .stderr(log)
+            .stderr(log);
+        stop_with_parent(&mut cmd);
+        let child = cmd
             .spawn()
             .with_context(|| format!("starting {}", spec.bin.display()))?;
         Ok(Self {
@@ -74,6 +76,28 @@ impl Child for Proc {
         let _ = self.child.kill();
         let _ = self.child.wait();
         self.exit = Some(None);
+    }
+}
+
+/// The child gets SIGTERM (it stops as on Ctrl-C, its robot left safe) when the launcher dies,
+/// however it dies: SIGKILL included. Linux ties this to the thread that started the child,
+/// which lives until its run's children have stopped.
+fn stop_with_parent(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let parent = std::process::id();
+    // SAFETY: between fork and exec the closure calls only prctl(2), getppid(2) and _exit(2),
+    // which are async-signal-safe, and allocates nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The launcher died before the line above: no signal will come.
+            if libc::getppid() as u32 != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
     }
 }
 

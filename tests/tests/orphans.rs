@@ -1,0 +1,89 @@
+//! No orphans: when `pacc run` dies, however it dies (SIGKILL included), its sim-server, agents
+//! and leader stop within two seconds instead of running the rest of the episode on their own.
+
+use pacc_tests::{bin, out_dir, workspace, Proc};
+use std::time::{Duration, Instant};
+
+/// The children of process `pid` (every thread's), from /proc.
+fn children(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return out;
+    };
+    for t in tasks.flatten() {
+        if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
+            out.extend(s.split_whitespace().filter_map(|p| p.parse::<u32>().ok()));
+        }
+    }
+    out
+}
+
+/// Whether `pid` still runs (an exited process not yet reaped counts as stopped).
+fn running(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state follows the command name in parentheses.
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .is_some_and(|state| state != "Z" && state != "X"),
+        Err(_) => false,
+    }
+}
+
+#[test]
+fn a_launcher_killed_with_sigkill_leaves_no_process_running() {
+    let out = out_dir("orphans");
+    let args: Vec<String> = [
+        "run",
+        workspace()
+            .join("deploy/scenarios/stand.toml")
+            .to_str()
+            .unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--duration-s",
+        "300",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let mut run = Proc::spawn("pacc", &bin("pacc"), &args, None, &out).expect("pacc run");
+    // The sim-server, the agents and the leader: all up and the episode running.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let kids = loop {
+        let kids = children(run.pid());
+        let running_log = std::fs::read_to_string(out.join("logs/sim.log")).unwrap_or_default();
+        if kids.len() >= 4 && running_log.contains("running total_ticks") {
+            break kids;
+        }
+        assert!(Instant::now() < deadline, "the run did not start: {kids:?}");
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    assert!(
+        kids.iter().all(|p| running(*p)),
+        "every child runs before the kill"
+    );
+    run.kill();
+    let killed = Instant::now();
+    while kids.iter().any(|p| running(*p)) && killed.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let left: Vec<u32> = kids.iter().copied().filter(|p| running(*p)).collect();
+    let took = killed.elapsed();
+    // Leave nothing behind even when the assertion fails.
+    for p in &left {
+        // SAFETY: kill(2) on pids this test found as the launcher's children.
+        unsafe {
+            libc::kill(*p as i32, libc::SIGKILL);
+        }
+    }
+    assert!(
+        left.is_empty(),
+        "still running 5 s after the launcher's SIGKILL: {left:?}"
+    );
+    assert!(
+        took < Duration::from_secs(2),
+        "the children took {took:?} to stop"
+    );
+}
