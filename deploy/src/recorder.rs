@@ -41,7 +41,12 @@ pub struct Recorder {
     truth: BTreeMap<u16, BufWriter<File>>,
     /// Rows that could not be written (disk full…), reported at the end.
     pub write_errors: u64,
+    /// Simulated time of the last periodic flush.
+    flushed_at_s: f64,
 }
+
+/// The recorder writes its files out this often (simulated seconds).
+const FLUSH_EVERY_S: f64 = 1.0;
 
 fn opt(v: Option<f64>) -> String {
     v.map(|v| format!("{v}")).unwrap_or_default()
@@ -177,6 +182,7 @@ impl Recorder {
             telemetry: BTreeMap::new(),
             truth: BTreeMap::new(),
             write_errors: 0,
+            flushed_at_s: 0.0,
         })
     }
 
@@ -192,10 +198,20 @@ impl Recorder {
         }
     }
 
-    /// Records where every body is (for the 3D view).
+    /// Records where every body is (for the 3D view); once a simulated second, writes out
+    /// every file, so that a recorder killed outright loses at most that last second.
     pub fn body_poses(&mut self, p: BodyPoses) {
+        let t = p.sim_time_s;
         if let Some(v) = self.view.as_mut() {
             v.body_poses(p);
+        }
+        if t >= self.flushed_at_s + FLUSH_EVERY_S {
+            self.flushed_at_s = t;
+            if let Some(Err(e)) = self.view.as_mut().map(View::flush) {
+                tracing::warn!("{e:#}");
+                self.write_errors += 1;
+            }
+            self.flush_files();
         }
     }
 
@@ -347,6 +363,11 @@ impl Recorder {
         for (id, rows) in held {
             self.write_telemetry(id, rows);
         }
+        self.flush_files();
+    }
+
+    /// Flushes the CSV files as they stand (rows waiting for their truth stay waiting).
+    fn flush_files(&mut self) {
         for f in self
             .telemetry
             .values_mut()

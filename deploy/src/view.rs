@@ -180,6 +180,14 @@ impl View {
         self.poses = Some(p);
     }
 
+    /// Ends the MCAP file's current chunk and writes it out (what a killed recorder would lose).
+    pub fn flush(&mut self) -> Result<()> {
+        if let Some(m) = &self.mcap {
+            m.flush().context("flushing run.mcap")?;
+        }
+        Ok(())
+    }
+
     /// Closes the MCAP file (its summary and index) and stops the live server.
     pub fn finish(&mut self) -> Result<()> {
         if let Some(live) = self.live.take() {

@@ -1,5 +1,6 @@
-//! No orphans: when `pacc run` dies, however it dies (SIGKILL included), its sim-server, agents
-//! and leader stop within two seconds instead of running the rest of the episode on their own.
+//! No orphans, and logs that survive: when `pacc run` dies, however it dies (SIGKILL included),
+//! its sim-server, agents and leader stop within two seconds instead of running the rest of the
+//! episode on their own, and what it recorded is readable up to its last second.
 
 use pacc_tests::{bin, out_dir, workspace, Proc};
 use std::time::{Duration, Instant};
@@ -31,7 +32,7 @@ fn running(pid: u32) -> bool {
 }
 
 #[test]
-fn a_launcher_killed_with_sigkill_leaves_no_process_running() {
+fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readable() {
     let out = out_dir("orphans");
     let args: Vec<String> = [
         "run",
@@ -59,7 +60,8 @@ fn a_launcher_killed_with_sigkill_leaves_no_process_running() {
         assert!(Instant::now() < deadline, "the run did not start: {kids:?}");
         std::thread::sleep(Duration::from_millis(200));
     };
-    std::thread::sleep(Duration::from_secs(2));
+    // Long enough that unflushed files would miss seconds (an MCAP chunk holds several).
+    std::thread::sleep(Duration::from_secs(8));
     assert!(
         kids.iter().all(|p| running(*p)),
         "every child runs before the kill"
