@@ -41,6 +41,10 @@ pub enum Cmd {
     /// Render a run's video, `<RUN_DIR>/run.mp4` (H.264, real speed, the camera following the
     /// team), from the states it recorded.
     Render(RenderArgs),
+    /// Make the `run.mcap` of a run whose launcher was killed outright readable by every MCAP
+    /// reader (the messages before its open last chunk, with an index and a summary; the
+    /// original kept as `run.mcap.partial`).
+    Recover(RecoverArgs),
     /// Merge the output folders of a campaign's shards into one campaign.json / campaign.md /
     /// falls.png, referring to the shards' runs. Exit code 1 when runs are missing.
     CampaignMerge(MergeArgs),
@@ -123,6 +127,20 @@ pub fn execute(cmd: Cmd, shutdown: &Shutdown) -> Ending {
             Err(e) => Ending::error(&e),
         },
         Cmd::Run(args) => run_ending(&args, launcher::run(&args, shutdown)),
+        Cmd::Recover(args) => match crate::recover::recover(&args.run_dir) {
+            Ok(r) if r.was_complete => Ending::ok(format!(
+                "{}: complete, {} messages, nothing to recover\n",
+                args.run_dir.join("run.mcap").display(),
+                r.messages
+            )),
+            Ok(r) => Ending::ok(format!(
+                "{}: {} messages recovered, to {:.2} s\n",
+                args.run_dir.join("run.mcap").display(),
+                r.messages,
+                r.last_s
+            )),
+            Err(e) => Ending::error(&e),
+        },
         Cmd::Render(args) => match render(&args) {
             Ok(mp4) => Ending::ok(format!("{}\n", mp4.display())),
             Err(e) => Ending::error(&e),
@@ -143,6 +161,13 @@ pub fn campaign_ending(doc: &CampaignDoc, out: &std::path::Path, dry_run: bool) 
         stdout: format!("{}in {}\n", doc.markdown(), out.display()),
         stderr: String::new(),
     }
+}
+
+/// `pacc recover`'s arguments.
+#[derive(clap::Args, Debug)]
+pub struct RecoverArgs {
+    /// A run's output folder.
+    pub run_dir: std::path::PathBuf,
 }
 
 /// `pacc render`'s arguments.

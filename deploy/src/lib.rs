@@ -38,6 +38,7 @@ pub mod metrics;
 pub mod pendulum;
 pub mod plots;
 pub mod recorder;
+pub mod recover;
 pub mod router;
 pub mod sweep;
 #[cfg(test)]

@@ -88,4 +88,54 @@ fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readab
         took < Duration::from_secs(2),
         "the children took {took:?} to stop"
     );
+
+    // How far the run got: the sim-server, stopped by the launcher's death, says so last.
+    let sim_log = std::fs::read_to_string(out.join("logs/sim.log")).unwrap();
+    let end_s: f64 = sim_log
+        .lines()
+        .rev()
+        .find_map(|l| l.split("sim_time_s=").nth(1))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("the sim-server's last words: {sim_log}"));
+    assert!(end_s > 5.0, "the run got to {end_s} s");
+    // The MCAP file, never closed: its messages read in order up to its open last chunk, at
+    // most the last second short of the run.
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    let mut last_s = 0.0f64;
+    let mut n = 0u64;
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let Ok(m) = m else { break };
+        last_s = last_s.max(m.log_time as f64 * 1e-9);
+        n += 1;
+    }
+    assert!(
+        n > 100 && last_s > end_s - 1.5,
+        "run.mcap: {n} messages, to {last_s} s of {end_s} s"
+    );
+    // The CSVs: whole rows up to at most the last second.
+    let csv = std::fs::read_to_string(out.join("robot-0-ground-truth.csv")).unwrap();
+    let last_row = csv.lines().rfind(|l| !l.is_empty()).unwrap();
+    let t: f64 = last_row
+        .split(',')
+        .nth(1)
+        .and_then(|v| v.parse().ok())
+        .unwrap();
+    assert!(t > end_s - 1.5, "ground truth to {t} s of {end_s} s");
+    // `pacc recover` makes it a whole MCAP file: every message, an index, a summary.
+    let rec = std::process::Command::new(bin("pacc"))
+        .arg("recover")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        rec.status.success(),
+        "{}",
+        String::from_utf8_lossy(&rec.stderr)
+    );
+    let fixed = std::fs::read(out.join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&fixed).unwrap().expect("a summary");
+    assert_eq!(summary.stats.expect("statistics").message_count, n);
+    assert!(mcap::MessageStream::new(&fixed).unwrap().all(|m| m.is_ok()));
+    assert!(out.join("run.mcap.partial").exists());
 }
