@@ -182,13 +182,7 @@ pub struct RenderArgs {
 
 /// Renders a run's video; returns its path.
 fn render(args: &RenderArgs) -> Result<std::path::PathBuf> {
-    let bin_dir = match &args.bin_dir {
-        Some(d) => d.clone(),
-        None => std::env::current_exe()?
-            .parent()
-            .ok_or_else(|| anyhow::anyhow!("pacc has no folder"))?
-            .to_path_buf(),
-    };
+    let bin_dir = launcher::bin_dir(args.bin_dir.as_deref())?;
     launcher::outputs::render_video(&bin_dir, &args.run_dir)?;
     Ok(args.run_dir.join(launcher::outputs::VIDEO_FILE))
 }

@@ -40,16 +40,10 @@ fn color(rgba: [f32; 4]) -> Option<Color> {
     })
 }
 
-/// `q_wxyz` rotated by `dz` along its own z axis: the point `dz` up that axis from `p`.
+/// The point `dz` from `p` along the z axis of the frame oriented by `q` (w, x, y, z).
 fn along_z(p: [f64; 3], q: [f64; 4], dz: f64) -> [f64; 3] {
-    let [w, x, y, z] = q;
-    // The third column of the rotation matrix.
-    let axis = [
-        2.0 * (x * z + w * y),
-        2.0 * (y * z - w * x),
-        1.0 - 2.0 * (x * x + y * y),
-    ];
-    [0, 1, 2].map(|k| p[k] + dz * axis[k])
+    let d = rotate(q, [0.0, 0.0, dz]);
+    [0, 1, 2].map(|k| p[k] + d[k])
 }
 
 /// One entity per body that has geoms, in the body's frame (`frame_locked`: it moves with

@@ -2,10 +2,11 @@
 //! needed), for the snapshot strip and the video. Used by the `pacc-snapshots` and `pacc-video`
 //! binaries only, after the run: a machine without GL loses the pictures, never the run.
 
-use crate::world::Snapshot;
+use crate::world::{Snapshot, SnapshotFile};
 use anyhow::{Context, Result};
 use mujoco_rs::prelude::*;
 use mujoco_rs::renderer::MjRenderer;
+use std::path::Path;
 
 /// The camera: how far from what it looks at, from which side, from how high.
 #[derive(Debug, Clone, Copy)]
@@ -24,6 +25,23 @@ pub const TEAM_VIEW: View = View {
     azimuth_deg: 125.0,
     elevation_deg: -22.0,
 };
+
+/// Reads a file of recorded states (`pacc-sim --snapshots` or `--frames`) with its model,
+/// refusing one of fewer than `min` states.
+pub fn read_states(path: &Path, min: usize) -> Result<(SnapshotFile, MjModel)> {
+    let file: SnapshotFile = serde_json::from_str(
+        &std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+    )
+    .with_context(|| format!("{} is not a states file", path.display()))?;
+    anyhow::ensure!(
+        file.snapshots.len() >= min,
+        "{} holds {} states, fewer than {min}",
+        path.display(),
+        file.snapshots.len()
+    );
+    let model = MjModel::from_xml_string(&file.xml).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((file, model))
+}
 
 /// Renders states of one model at one size.
 pub struct Frames<'m> {

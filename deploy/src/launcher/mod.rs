@@ -30,7 +30,7 @@ use pacc_protocol::WorldName;
 use pacc_runtime::net::ZenohArgs;
 use pacc_runtime::process::Shutdown;
 use plan::{Bins, ChildPlan};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use zenoh::Wait;
 
 /// What `pacc run` was asked to do.
@@ -107,6 +107,17 @@ fn open_network(args: &RunArgs) -> Result<(zenoh::Session, ZenohArgs)> {
     Ok((session, plan::child_connects_to(port)))
 }
 
+/// The folder of the process binaries: `given`, else this binary's own folder.
+pub fn bin_dir(given: Option<&Path>) -> Result<PathBuf> {
+    match given {
+        Some(d) => Ok(d.to_path_buf()),
+        None => Ok(std::env::current_exe()?
+            .parent()
+            .context("launcher has no folder")?
+            .to_path_buf()),
+    }
+}
+
 /// Runs a scenario; returns the metrics (also written to `<out>/metrics.json`).
 pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
     let mut scenario = Scenario::from_path(&args.scenario)?;
@@ -122,13 +133,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
             .unwrap_or_else(|| plan::default_world(&scenario.name)),
     )?;
     let keys = Keys::new(world.clone());
-    let bin_dir = match &args.launch.bin_dir {
-        Some(d) => d.clone(),
-        None => std::env::current_exe()?
-            .parent()
-            .context("launcher has no folder")?
-            .to_path_buf(),
-    };
+    let bin_dir = bin_dir(args.launch.bin_dir.as_deref())?;
     let bins = Bins::find(&bin_dir)?;
     std::fs::create_dir_all(args.out.join("logs"))
         .with_context(|| format!("creating {}", args.out.display()))?;

@@ -81,11 +81,15 @@ pub fn subscribe(
     let streams: [(String, Forward); 6] = [
         (
             keys.scene_model(),
-            forward::<SceneModel>(tx.clone(), |m| Record::SceneModel(Box::new(m))),
+            forward_checked::<SceneModel>(
+                tx.clone(),
+                |m| Record::SceneModel(Box::new(m)),
+                SceneModel::validate,
+            ),
         ),
         (
             keys.body_poses(),
-            forward::<BodyPoses>(tx.clone(), Record::Poses),
+            forward_checked::<BodyPoses>(tx.clone(), Record::Poses, BodyPoses::validate),
         ),
         (keys.clock(), forward::<Clock>(tx.clone(), Record::Clock)),
         (
@@ -120,11 +124,25 @@ fn forward<T: serde::de::DeserializeOwned + 'static>(
     tx: mpsc::Sender<Record>,
     wrap: fn(T) -> Record,
 ) -> Forward {
+    forward_checked(tx, wrap, |_| Ok(()))
+}
+
+/// [`forward`] for a message with a receiver-side check: one that decodes but fails `check`
+/// is a `Bad` too.
+fn forward_checked<T: serde::de::DeserializeOwned + 'static>(
+    tx: mpsc::Sender<Record>,
+    wrap: fn(T) -> Record,
+    check: fn(&T) -> Result<(), String>,
+) -> Forward {
     let tx = std::sync::Mutex::new(tx);
     Box::new(move |s| {
+        let key = || s.key_expr().as_str().to_string();
         let rec = match decode::<T>(&s.payload().to_bytes()) {
-            Ok(v) => wrap(v),
-            Err(e) => Record::Bad(s.key_expr().as_str().to_string(), e.to_string()),
+            Ok(v) => match check(&v) {
+                Ok(()) => wrap(v),
+                Err(e) => Record::Bad(key(), e),
+            },
+            Err(e) => Record::Bad(key(), e.to_string()),
         };
         if let Ok(tx) = tx.lock() {
             let _ = tx.send(rec);

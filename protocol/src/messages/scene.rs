@@ -150,3 +150,46 @@ impl BodyPoses {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> SceneModel {
+        SceneModel {
+            bodies: vec!["world".into(), "r0_trunk".into()],
+            geoms: vec![SceneGeom {
+                body: 1,
+                shape: GeomShape::Sphere { radius_m: 0.02 },
+                pos_m: [0.0; 3],
+                quat_wxyz: [1.0, 0.0, 0.0, 0.0],
+                rgba: [1.0; 4],
+            }],
+            hooks: vec![SceneHook {
+                robot: RobotId(0),
+                body: 1,
+                pos_m: [0.5, 0.0, 0.2],
+            }],
+        }
+    }
+
+    #[test]
+    fn a_geom_or_hook_off_the_bodies_or_a_bad_number_is_refused() {
+        assert_eq!(model().validate(), Ok(()));
+        let mut m = model();
+        m.geoms[0].body = 2;
+        assert!(m.validate().unwrap_err().contains("geom 0"));
+        let mut m = model();
+        m.geoms[0].shape = GeomShape::Sphere { radius_m: -1.0 };
+        assert!(m.validate().is_err());
+        let mut m = model();
+        m.hooks[0].pos_m[1] = f64::NAN;
+        assert!(m.validate().unwrap_err().contains("hook"));
+        let p = BodyPoses {
+            tick: 1,
+            sim_time_s: 0.002,
+            poses: vec![[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [f32::NAN; 7]],
+        };
+        assert_eq!(p.validate(), Err("body 1: pose not finite".into()));
+    }
+}

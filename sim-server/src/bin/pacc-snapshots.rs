@@ -2,9 +2,7 @@
 //! numbered strip (like the paper's Fig. 4), offscreen ([`pacc_sim::render`]).
 use anyhow::{Context, Result};
 use clap::Parser;
-use mujoco_rs::prelude::*;
-use pacc_sim::render::{Frames, TEAM_VIEW};
-use pacc_sim::world::SnapshotFile;
+use pacc_sim::render::{read_states, Frames, TEAM_VIEW};
 use std::path::PathBuf;
 
 /// Render a run's snapshots into a numbered strip.
@@ -73,16 +71,7 @@ fn draw_number(img: &mut [u8], stride: usize, x: usize, y: usize, n: usize, s: u
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    let file: SnapshotFile = serde_json::from_str(
-        &std::fs::read_to_string(&cli.input)
-            .with_context(|| format!("reading {}", cli.input.display()))?,
-    )?;
-    anyhow::ensure!(
-        !file.snapshots.is_empty(),
-        "no snapshots in {}",
-        cli.input.display()
-    );
-    let model = MjModel::from_xml_string(&file.xml).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (file, model) = read_states(&cli.input, 1)?;
     let mut frames = Frames::new(&model, cli.width, cli.height)?;
     let (w, h) = frames.size;
     let n = file.snapshots.len();

@@ -1,11 +1,10 @@
 //! `pacc-video`: renders the states a `pacc-sim --frames FILE` run recorded into `run.mp4`
 //! (H.264), offscreen ([`pacc_sim::render`]), at real speed, the camera following the team.
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Parser;
 use mujoco_rs::prelude::*;
-use pacc_sim::render::{Frames, TEAM_VIEW};
+use pacc_sim::render::{read_states, Frames, TEAM_VIEW};
 use pacc_sim::video::VideoWriter;
-use pacc_sim::world::SnapshotFile;
 use std::path::PathBuf;
 
 /// Render a run's recorded frames into an MP4 video.
@@ -44,18 +43,9 @@ fn without_shadows_or_reflections(model: &mut MjModel) {
 
 fn main() -> Result<()> {
     let cli = Cli::parse();
-    let file: SnapshotFile = serde_json::from_str(
-        &std::fs::read_to_string(&cli.input)
-            .with_context(|| format!("reading {}", cli.input.display()))?,
-    )?;
-    anyhow::ensure!(
-        file.snapshots.len() >= 2,
-        "fewer than two frames in {}",
-        cli.input.display()
-    );
+    let (file, mut model) = read_states(&cli.input, 2)?;
     let span = file.snapshots.last().map_or(0.0, |s| s.time_s) - file.snapshots[0].time_s;
     let fps = (file.snapshots.len() - 1) as f64 / span;
-    let mut model = MjModel::from_xml_string(&file.xml).map_err(|e| anyhow::anyhow!("{e}"))?;
     without_shadows_or_reflections(&mut model);
     let mut frames = Frames::new(&model, cli.width, cli.height)?;
     let (w, h) = frames.size;
