@@ -29,8 +29,6 @@ pub const RISE_IF_OFF_HOME_RAD: f64 = 0.4;
 /// A robot whose legs get further than this from home while the stand controller holds it has
 /// collapsed (e.g. damped by the sim for stale commands): it rises again.
 pub const COLLAPSED_OFF_HOME_RAD: f64 = 0.8;
-/// Crouch pose of the rise (hip, thigh, calf), rad: feet under the hips, knees folded.
-const CROUCH_Q_RAD: [f64; 3] = [0.0, 1.3, -2.6];
 /// Durations of the two rise phases (legs to the crouch, crouch to home), s of simulated time.
 const RISE_PHASE_S: f64 = 1.0;
 /// The whole rise, s of simulated time.
@@ -59,6 +57,8 @@ impl RiseStart {
 pub struct StandUp {
     stand: Agent,
     home: [f64; 3],
+    /// The robot's crouch pose (hip, thigh, calf), which the rise passes through.
+    crouch: [f64; 3],
     kp: f64,
     kd: f64,
     limits: [f64; 3],
@@ -75,6 +75,7 @@ impl StandUp {
         Ok(Some(Self {
             stand: Agent::new(&stand, id)?,
             home: scenario.robot.home_q_rad,
+            crouch: scenario.robot.crouch_q_rad,
             kp: scenario.controller.stand_kp_nm_per_rad,
             kd: scenario.controller.stand_kd_nm_s_per_rad,
             limits: scenario.robot.torque_limit_nm,
@@ -109,10 +110,10 @@ impl StandUp {
                 let j = i % 3;
                 let target = if t < RISE_PHASE_S {
                     let a = smooth(t / RISE_PHASE_S);
-                    q0[i] + a * (CROUCH_Q_RAD[j] - q0[i])
+                    q0[i] + a * (self.crouch[j] - q0[i])
                 } else {
                     let a = smooth(t / RISE_PHASE_S - 1.0);
-                    CROUCH_Q_RAD[j] + a * (self.home[j] - CROUCH_Q_RAD[j])
+                    self.crouch[j] + a * (self.home[j] - self.crouch[j])
                 };
                 let tau = self.kp * (target - frame.leg_q_rad[i]) - self.kd * frame.leg_dq_rad_s[i];
                 tau.clamp(-self.limits[j], self.limits[j])

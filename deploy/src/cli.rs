@@ -1,6 +1,7 @@
 //! The `pacc` command line: its subcommands, and how each one ends (exit code and what it
 //! prints). An error is printed once, as its chain of causes on one line.
 
+use crate::acl_probe::{self, AclProbeArgs};
 use crate::campaign::merge::{self, MergeArgs};
 use crate::campaign::{self, doc::CampaignDoc, CampaignArgs};
 use crate::inject::{self, InjectArgs};
@@ -30,6 +31,10 @@ pub enum Cmd {
     Inject(InjectArgs),
     /// Run a Zenoh router (multi-host deployments) until Ctrl-C.
     Router(RouterArgs),
+    /// Check a deployment's access control: with one identity's Zenoh config, try to forge
+    /// another robot's liveliness, read its sensors and command it. Exit code 0: none of its
+    /// frames arrived; 1: some did; 2: the probe's own robot's frames never came.
+    AclProbe(AclProbeArgs),
     /// Run a scenario once per combination of overridden settings (`--set KEY=V1,V2`), with a
     /// table of the outcomes in `<out>/sweep.md` and `<out>/sweep.json`.
     Sweep(SweepArgs),
@@ -92,6 +97,14 @@ pub fn execute(cmd: Cmd, shutdown: &Shutdown) -> Ending {
     match cmd {
         Cmd::Router(args) => match router::run(&args, shutdown) {
             Ok(()) => Ending::default(),
+            Err(e) => Ending::error(&e),
+        },
+        Cmd::AclProbe(args) => match acl_probe::run(&args) {
+            Ok((code, result)) => Ending {
+                code: code as u8,
+                stdout: format!("{}\n", serde_json::to_string(&result).unwrap_or_default()),
+                stderr: String::new(),
+            },
             Err(e) => Ending::error(&e),
         },
         Cmd::Inject(args) => match inject::run(&args) {

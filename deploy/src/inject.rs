@@ -194,6 +194,8 @@ pub fn payloads(keys: &Keys, robot: RobotId) -> Vec<(String, Vec<Vec<u8>>)> {
         ticks_answered: 0,
         bad_messages: 0,
         cmd_vel_timeouts: 0,
+        stale_sensor_events: 0,
+        reinits: 0,
         mpc_solve_ms_median: None,
         mpc_solve_ms_p99: None,
         mpc_failures: 0,

@@ -27,6 +27,8 @@
 //! Zenoh configuration files for every deployment layout are in `deploy/zenoh/`, systemd units
 //! in `deploy/systemd/`; `deploy/README.md` is the multi-host guide.
 
+pub mod acl_log;
+pub mod acl_probe;
 pub mod analysis;
 pub mod batch;
 pub mod campaign;

@@ -41,8 +41,15 @@ pub struct RobotMetrics {
     pub missed_ticks: u64,
     /// Refused messages: the sim-server's count on this robot's command key plus the agent's own.
     pub bad_messages: u64,
-    /// Ticks in damping mode.
+    /// Ticks in the safe mode (sitting down under damping).
     pub damped_ticks: u64,
+    /// Times the robot went into the safe mode: its agent lost, its commands stale, or the
+    /// agent asking for it (the sim-server's count).
+    pub safe_stops: u64,
+    /// Real time: times the agent found its sensor data stale and made the robot safe.
+    pub stale_sensor_events: Option<u64>,
+    /// Times the agent started over from the robot's state (new episode, joining, data back).
+    pub reinits: Option<u64>,
     /// Lockstep: median wall time from the sim publishing this robot's sensor frame for a tick
     /// to receiving its command for that tick, in µs (the sim-server's measurement).
     pub round_trip_us_median: Option<f64>,
@@ -169,6 +176,9 @@ impl Metrics {
                     missed_ticks: r.missed_ticks,
                     bad_messages: r.bad_messages + a.map_or(0, |a| a.bad_messages),
                     damped_ticks: r.damped_ticks,
+                    safe_stops: r.safe_stops,
+                    stale_sensor_events: a.map(|a| a.stale_sensor_events),
+                    reinits: a.map(|a| a.reinits),
                     round_trip_us_median: r.round_trip_us_median,
                     round_trip_us_p99: r.round_trip_us_p99,
                     ticks_answered: a.map(|a| a.ticks_answered),
@@ -275,6 +285,7 @@ mod tests {
             missed_ticks: 0,
             bad_messages: 0,
             damped_ticks: 0,
+            safe_stops: 0,
             round_trip_us_median: None,
             round_trip_us_p99: None,
             final_qpos: Vec::new(),

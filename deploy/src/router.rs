@@ -5,7 +5,9 @@
 //! goes through the router, which is where `deploy/zenoh/acl-router.json5` enforces access
 //! control) or as peers, for which it is only the rendezvous point. It listens on
 //! `tcp/0.0.0.0:7447` unless a `--zenoh-config` file or `--listen` says otherwise, logs its
-//! Zenoh id and listening endpoints, and runs until Ctrl-C / SIGTERM.
+//! Zenoh id and listening endpoints, and runs until Ctrl-C / SIGTERM. With access control on, it
+//! logs each kind of message its ACL refused (identity, action, key) the first time, and the
+//! number of refusals when it stops (`acl_log`).
 
 use anyhow::{Context, Result};
 use pacc_runtime::process::Shutdown;
@@ -102,8 +104,14 @@ pub fn run(args: &RouterArgs, shutdown: &Shutdown) -> Result<()> {
     );
     while !shutdown.requested() {
         std::thread::sleep(Duration::from_millis(100));
+        crate::acl_log::log_fresh();
     }
-    tracing::info!("pacc router stopping");
+    crate::acl_log::log_fresh();
+    let refused = crate::acl_log::REFUSALS
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .total();
+    tracing::info!(refused, "pacc router stopping");
     session
         .close()
         .wait()

@@ -390,28 +390,58 @@ fn set(c: &mut zenoh::Config, key: &str, value: &str) {
 
 /// Opens `hub` and two peers of `member`, all on 127.0.0.1 (the hub on `port`), and checks
 /// that a sample published by one peer reaches the other within 2 s: they must have found each
-/// other through the hub's gossip.
-fn mesh(hub: &str, member: &str) {
+/// other through the hub's gossip. With `tls`, the certificates folder of gen-certs.sh: the
+/// links are TLS, the hub is `sim` and the peers `agent-0` and `agent-1`.
+fn mesh(hub: &str, member: &str, tls: Option<&Path>) {
+    let scheme = if tls.is_some() { "tls" } else { "tcp" };
+    let identity = |c: &mut zenoh::Config, who: &str| {
+        let Some(dir) = tls else { return };
+        let file = |name: String| format!("{:?}", dir.join(name).display().to_string());
+        let t = "transport/link/tls";
+        set(
+            c,
+            &format!("{t}/root_ca_certificate"),
+            &file("ca.pem".into()),
+        );
+        for side in ["listen", "connect"] {
+            set(
+                c,
+                &format!("{t}/{side}_certificate"),
+                &file(format!("{who}.pem")),
+            );
+            set(
+                c,
+                &format!("{t}/{side}_private_key"),
+                &file(format!("{who}-key.pem")),
+            );
+        }
+    };
     let port = free_port();
     let mut h = load(hub);
     set(
         &mut h,
         "listen/endpoints",
-        &format!("[\"tcp/127.0.0.1:{port}\"]"),
+        &format!("[\"{scheme}/127.0.0.1:{port}\"]"),
     );
+    identity(&mut h, "sim");
     let hub = zenoh::open(h).wait().expect("hub");
-    let open_member = || {
+    let open_member = |who: &str| {
         let mut c = load(member);
         set(
             &mut c,
             "connect/endpoints",
-            &format!("[\"tcp/127.0.0.1:{port}\"]"),
+            &format!("[\"{scheme}/127.0.0.1:{port}\"]"),
         );
-        set(&mut c, "listen/endpoints", "[\"tcp/127.0.0.1:0\"]");
+        set(
+            &mut c,
+            "listen/endpoints",
+            &format!("[\"{scheme}/127.0.0.1:0\"]"),
+        );
+        identity(&mut c, who);
         zenoh::open(c).wait().expect("peer")
     };
-    let a = open_member();
-    let b = open_member();
+    let a = open_member("agent-0");
+    let b = open_member("agent-1");
     let key = format!("pacc/configs-test-{}-{port}/clock", std::process::id());
     assert!(
         sample_flows(&a, &b, &key),
@@ -434,10 +464,38 @@ fn mesh(hub: &str, member: &str) {
 #[test]
 fn loopback_peers_mesh_through_a_hub() {
     // The hub of peer-loopback.json5 is whatever listens on 127.0.0.1:7447 (here a router).
-    mesh("router.json5", "peer-loopback.json5");
+    mesh("router.json5", "peer-loopback.json5", None);
 }
 
 #[test]
 fn multihost_peers_mesh_through_the_sim_host() {
-    mesh("multihost-sim.json5", "multihost-peer.json5");
+    mesh("multihost-sim.json5", "multihost-peer.json5", None);
+}
+
+#[test]
+fn multihost_tls_peers_mesh_through_the_sim_host_over_mutual_tls() {
+    let certs = std::env::temp_dir().join(format!("pacc-configs-tls-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&certs);
+    let script = dir().join("../gen-certs.sh");
+    let out = std::process::Command::new("bash")
+        .arg(&script)
+        .arg(&certs)
+        .args([
+            "sim:localhost,127.0.0.1",
+            "agent-0:localhost,127.0.0.1",
+            "agent-1:localhost,127.0.0.1",
+        ])
+        .output()
+        .expect("running gen-certs.sh");
+    assert!(
+        out.status.success(),
+        "gen-certs.sh (openssl missing? apt-get install openssl): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    mesh(
+        "multihost-sim-tls.json5",
+        "multihost-peer-tls.json5",
+        Some(&certs),
+    );
+    let _ = std::fs::remove_dir_all(&certs);
 }

@@ -83,6 +83,10 @@ pub struct RobotDescription {
     pub controller_friction: f64,
     /// Nominal standing joint angles hip / thigh / calf (the "home" pose).
     pub home_q_rad: [f64; 3],
+    /// Crouched joint angles hip / thigh / calf: feet under the hips, knees folded, trunk low.
+    /// The robot's safe pose: its own low-level controller sits it down there under damping
+    /// when its commands stop, and a stand-up rises through it.
+    pub crouch_q_rad: [f64; 3],
     /// Whole-robot inertia about the CoM in the trunk frame, for the MPC model.
     pub mpc_inertia_kg_m2: [[f64; 3]; 3],
 }
@@ -132,6 +136,7 @@ impl RobotDescription {
             foot_friction: 0.8,
             controller_friction: 0.5,
             home_q_rad: [0.0, 0.9, -1.8],
+            crouch_q_rad: [0.0, 1.3, -2.6],
             mpc_inertia_kg_m2: [
                 [0.2311, -0.0015, -0.0214],
                 [-0.0015, 1.4485, 0.00046],
@@ -197,6 +202,15 @@ impl RobotDescription {
                     format!(
                         "[{lo}, {hi}] (must be increasing and hold home_q_rad[{i}] = {})",
                         self.home_q_rad[i]
+                    ),
+                ));
+            }
+            if !(lo..=hi).contains(&&self.crouch_q_rad[i]) {
+                return Err((
+                    format!("{prefix}.crouch_q_rad[{i}]"),
+                    format!(
+                        "{} (must be inside joint_range_rad[{i}] = [{lo}, {hi}])",
+                        self.crouch_q_rad[i]
                     ),
                 ));
             }

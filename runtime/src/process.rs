@@ -5,15 +5,30 @@ use std::sync::Arc;
 
 /// Logs to stderr (`RUST_LOG` filters; default `info`, Zenoh at `warn`).
 pub fn init_logging() {
+    init_logging_with(None)
+}
+
+/// A layer that sees the events its own filter passes, whatever `RUST_LOG` says.
+pub type ExtraLayer =
+    Box<dyn tracing_subscriber::Layer<tracing_subscriber::Registry> + Send + Sync>;
+
+/// [`init_logging`], plus `extra`.
+pub fn init_logging_with(extra: Option<ExtraLayer>) {
+    use std::io::IsTerminal;
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::Layer;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
         tracing_subscriber::EnvFilter::new("info,zenoh=warn,zenoh_transport=warn")
     });
-    use std::io::IsTerminal;
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let fmt = tracing_subscriber::fmt::layer()
         .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .with_target(false)
+        .with_filter(filter);
+    let _ = tracing_subscriber::registry()
+        .with(extra)
+        .with(fmt)
         .try_init();
 }
 

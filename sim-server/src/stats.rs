@@ -6,7 +6,8 @@ use pacc_protocol::messages::report::{FallPoint, RobotStats};
 use pacc_protocol::scenario::Role;
 use pacc_protocol::RobotId;
 
-/// A trunk lower than this counts as a fall.
+/// A trunk lower than this counts as a fall, unless the robot sat down in its safe mode and has
+/// not stood up since.
 pub const FALL_HEIGHT_M: f64 = 0.18;
 /// A trunk rolled or pitched past this counts as a fall.
 pub const FALL_TILT_RAD: f64 = 1.0;
@@ -38,8 +39,13 @@ pub struct StatsAccumulator {
     pub missed_ticks: u64,
     /// Refused command messages.
     pub bad_messages: u64,
-    /// Ticks in damping mode.
+    /// Ticks in the safe mode.
     pub damped_ticks: u64,
+    /// Times the robot went into the safe mode (a run of safe ticks counts once).
+    pub safe_stops: u64,
+    in_safe_mode: bool,
+    /// Sat down in the safe mode and not up above the fall height since.
+    sitting: bool,
     /// Lockstep round trips (sensor frame out → command for that tick back), in µs.
     pub round_trip_us: Vec<f64>,
 }
@@ -64,8 +70,26 @@ impl StatsAccumulator {
             missed_ticks: 0,
             bad_messages: 0,
             damped_ticks: 0,
+            safe_stops: 0,
+            in_safe_mode: false,
+            sitting: false,
             round_trip_us: Vec::new(),
         }
+    }
+
+    /// Counts a tick in the safe mode.
+    pub fn safe_tick(&mut self) {
+        self.damped_ticks += 1;
+        self.sitting = true;
+        if !self.in_safe_mode {
+            self.safe_stops += 1;
+            self.in_safe_mode = true;
+        }
+    }
+
+    /// Counts a tick driven by the agent's torques.
+    pub fn driven_tick(&mut self) {
+        self.in_safe_mode = false;
     }
 
     /// Adds one tick's pose, at simulated time `time_s`.
@@ -92,7 +116,11 @@ impl StatsAccumulator {
         self.n += 1;
         self.max_roll = self.max_roll.max(roll.abs());
         self.max_pitch = self.max_pitch.max(pitch.abs());
-        let down = h < FALL_HEIGHT_M || roll.abs() > FALL_TILT_RAD || pitch.abs() > FALL_TILT_RAD;
+        if h >= FALL_HEIGHT_M && !self.in_safe_mode {
+            self.sitting = false;
+        }
+        let low = h < FALL_HEIGHT_M && !self.sitting;
+        let down = low || roll.abs() > FALL_TILT_RAD || pitch.abs() > FALL_TILT_RAD;
         if down && self.fall.is_none() {
             self.fall = Some(FallPoint {
                 time_s,
@@ -133,6 +161,7 @@ impl StatsAccumulator {
             missed_ticks: self.missed_ticks,
             bad_messages: self.bad_messages,
             damped_ticks: self.damped_ticks,
+            safe_stops: self.safe_stops,
             round_trip_us_median: percentile(&self.round_trip_us, 0.5),
             round_trip_us_p99: percentile(&self.round_trip_us, 0.99),
             final_qpos,
@@ -205,6 +234,37 @@ mod tests {
                 pos_m: [0.5, 0.0, 0.1]
             })
         );
+    }
+
+    #[test]
+    fn sitting_down_in_the_safe_mode_is_not_a_fall_but_rolling_over_is() {
+        let mut s = StatsAccumulator::new(RobotId(0), Role::Follower);
+        s.observe(&pose(0.0, 0.0, 0.33, 0.0), 0.0);
+        for i in 1..=3 {
+            s.safe_tick();
+            s.observe(&pose(0.0, 0.0, 0.1, 0.0), 0.002 * i as f64);
+        }
+        // Driven again, still low while it rises: sitting, not fallen.
+        s.driven_tick();
+        s.observe(&pose(0.0, 0.0, 0.12, 0.0), 0.008);
+        assert!(!s.fell());
+        // Stood up, then low again: a fall.
+        s.observe(&pose(0.0, 0.0, 0.3, 0.0), 0.010);
+        s.observe(&pose(0.0, 0.0, 0.1, 0.0), 0.012);
+        assert_eq!(s.finish(vec![]).fall.map(|f| f.time_s), Some(0.012));
+        // Rolled over while sitting: a fall.
+        let mut s = StatsAccumulator::new(RobotId(0), Role::Follower);
+        s.safe_tick();
+        let mut rolled = pose(0.0, 0.0, 0.1, 0.0);
+        rolled.quat_wxyz = [(0.6f64).cos(), (0.6f64).sin(), 0.0, 0.0];
+        s.observe(&rolled, 0.002);
+        assert!(s.fell());
+        // Two stretches of the safe mode are two safe stops.
+        s.safe_tick();
+        s.driven_tick();
+        s.safe_tick();
+        let r = s.finish(vec![]);
+        assert_eq!((r.safe_stops, r.damped_ticks), (2, 3));
     }
 
     #[test]

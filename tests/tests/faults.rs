@@ -4,13 +4,16 @@
 //!
 //! Proves:
 //! - **agent killed mid-walk** (lockstep): the sim-server sees the agent's liveliness token go,
-//!   damps the robot within 0.1 s of simulated time (≤ 50 ticks at 500 Hz) without waiting out
+//!   puts the robot in its safe mode (it sits down under damping) within 0.1 s of simulated time
+//!   (≤ 50 ticks at 500 Hz) without waiting out
 //!   the lockstep timeout; a restarted agent for the same robot rejoins, is commanded again from
 //!   the tick it came up, stands the robot up from wherever it is and walks on; the run
 //!   completes and the leader keeps running throughout;
 //! - **link cut for 2 s** (real time, network namespaces): the cut-off agent notices stale sensor
-//!   data and makes its robot safe, the sim-server damps the robot for stale commands, and once
-//!   the link is back the robot walks forward again;
+//!   data and makes its robot safe, the sim-server sits the robot down for stale commands (no
+//!   fall: it does not roll over), and once the link is back the robot stands up and walks on;
+//! - **agent frozen for 1.5 s** (real time, `pacc run`, SIGSTOP): the same, counted in
+//!   `metrics.json` (safe stops, stale sensor events, re-initialisations);
 //! - **sim-server restarted**: the agent and leader processes (same pids) notice the sim-server
 //!   go and come back, and run the new episode to completion.
 //!
@@ -246,7 +249,7 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
     let old_pid = agent.pid();
     agent.kill();
 
-    let damped = wait_line(&sim, "robot damped after its agent was lost", 10);
+    let damped = wait_line(&sim, "robot in the safe mode after its agent was lost", 10);
     // Restart right away: the sim does not wait for a dead agent; it runs on at real time.
     let mut agent2 = rig.agent(0, 0, "agent-0-restarted");
     assert_ne!(agent2.pid(), old_pid);
@@ -447,6 +450,9 @@ fn link_cut_for_2_s_in_real_time_robot_made_safe_then_walks_again() {
     assert_eq!(report["completed"], true, "{report}");
     let r = &report["robots"][0];
     assert!(f(r, "damped_ticks") >= stale_ticks, "{r}");
+    assert!(f(r, "safe_stops") >= 1.0, "{r}");
+    // It sat down on its feet: not rolled or pitched over, not low once it stood up again.
+    assert!(r["fall"].is_null(), "{r}");
     // ...and when the link was back the robot walked forward again, from where it was then.
     let x_back = num(longest, "x_m");
     let x_end = r["final_qpos"][0].as_f64().unwrap();
@@ -463,5 +469,90 @@ fn link_cut_for_2_s_in_real_time_robot_made_safe_then_walks_again() {
             .log_lines("stood up: walking again")
             .first()
             .map_or("", |s| s.as_str())
+    );
+}
+
+/// The pid of the child of `launcher` whose command line holds `name`.
+fn child_named(launcher: u32, name: &str) -> Option<u32> {
+    pacc_tests::children(launcher).into_iter().find(|p| {
+        std::fs::read(format!("/proc/{p}/cmdline"))
+            .is_ok_and(|c| String::from_utf8_lossy(&c).contains(name))
+    })
+}
+
+#[test]
+fn a_frozen_agent_is_counted_in_metrics_and_its_robot_sits_down_then_walks_on() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = out_dir("fault-frozen-agent");
+    let scenario = scenario_variant(
+        &out,
+        "walk.toml",
+        &[("step_mode = \"lockstep\"", "step_mode = \"real_time\"")],
+    );
+    let args: Vec<String> = [
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--duration-s",
+        "16",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let mut run = Proc::spawn("pacc", &bin("pacc"), &args, None, &out).expect("pacc run");
+    let sim_log = out.join("logs/sim.log");
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while !std::fs::read_to_string(&sim_log)
+        .unwrap_or_default()
+        .contains("running total_ticks")
+    {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_secs(5));
+    // The agent stops for 1.5 s of wall time (as an overloaded or paused process would).
+    let agent = child_named(run.pid(), "pacc-agent").expect("the agent process");
+    // SAFETY: kill(2) on the agent this test's launcher started.
+    unsafe { libc::kill(agent as i32, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(1500));
+    unsafe { libc::kill(agent as i32, libc::SIGCONT) };
+    assert!(
+        run.wait_exit(Duration::from_secs(60)),
+        "pacc run did not finish"
+    );
+    assert_eq!(run.exit_code(), Some(0), "{}", run.log_text());
+
+    let metrics: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    let r = &metrics["robots"][0];
+    // The sim-server sat the robot down for stale commands; the agent, back, found its sensor
+    // data stale, made the robot safe and started over from where it was.
+    assert!(f(r, "safe_stops") >= 1.0, "{r}");
+    assert!(f(r, "damped_ticks") >= 500.0, "{r}");
+    assert!(f(r, "stale_sensor_events") >= 1.0, "{r}");
+    assert!(f(r, "reinits") >= 1.0, "{r}");
+    assert_eq!(r["fell"], false, "{r}");
+    // It sat down level, on its feet, and walked on.
+    let fresh = std::fs::read_to_string(&sim_log).unwrap();
+    let back = fresh
+        .lines()
+        .find(|l| l.contains("commands fresh again"))
+        .unwrap_or_else(|| panic!("no stale period in the sim log:\n{fresh}"));
+    let x_back = num(back, "x_m");
+    let x_end = r["final_qpos"][0].as_f64().unwrap();
+    assert!(
+        x_end - x_back > 0.3,
+        "the robot did not walk on: x {x_back} → {x_end}"
+    );
+    println!(
+        "frozen agent: {} safe stop(s), {} damped ticks, {} stale event(s); walked {:.2} m after",
+        r["safe_stops"],
+        r["damped_ticks"],
+        r["stale_sensor_events"],
+        x_end - x_back
     );
 }

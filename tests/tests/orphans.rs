@@ -1,39 +1,15 @@
 //! No orphans, and logs that survive: when `pacc run` dies, however it dies (SIGKILL included),
 //! its sim-server, agents and leader stop within two seconds instead of running the rest of the
-//! episode on their own, and what it recorded is readable up to its last second.
+//! episode on their own, and what it recorded is readable up to its last second. Stopped with
+//! Ctrl-C (SIGINT), it closes every file: the MCAP with its index and summary, the CSVs to the
+//! run's last row, metrics.json saying why the run stopped.
 
-use pacc_tests::{bin, out_dir, workspace, Proc};
+use pacc_tests::{bin, children, out_dir, pid_running, workspace, Proc};
 use std::time::{Duration, Instant};
 
-/// The children of process `pid` (every thread's), from /proc.
-fn children(pid: u32) -> Vec<u32> {
-    let mut out = Vec::new();
-    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
-        return out;
-    };
-    for t in tasks.flatten() {
-        if let Ok(s) = std::fs::read_to_string(t.path().join("children")) {
-            out.extend(s.split_whitespace().filter_map(|p| p.parse::<u32>().ok()));
-        }
-    }
-    out
-}
-
-/// Whether `pid` still runs (an exited process not yet reaped counts as stopped).
-fn running(pid: u32) -> bool {
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        // The state follows the command name in parentheses.
-        Ok(stat) => stat
-            .rsplit_once(')')
-            .and_then(|(_, rest)| rest.split_whitespace().next())
-            .is_some_and(|state| state != "Z" && state != "X"),
-        Err(_) => false,
-    }
-}
-
-#[test]
-fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readable() {
-    let out = out_dir("orphans");
+/// `pacc run stand.toml` for 300 s into `out`, once the episode runs: the launcher and its
+/// four children.
+fn start_a_long_stand(out: &std::path::Path) -> (Proc, Vec<u32>) {
     let args: Vec<String> = [
         "run",
         workspace()
@@ -48,30 +24,109 @@ fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readab
     .iter()
     .map(|s| s.to_string())
     .collect();
-    let mut run = Proc::spawn("pacc", &bin("pacc"), &args, None, &out).expect("pacc run");
+    let run = Proc::spawn("pacc", &bin("pacc"), &args, None, out).expect("pacc run");
     // The sim-server, the agents and the leader: all up and the episode running.
     let deadline = Instant::now() + Duration::from_secs(60);
-    let kids = loop {
+    loop {
         let kids = children(run.pid());
         let running_log = std::fs::read_to_string(out.join("logs/sim.log")).unwrap_or_default();
         if kids.len() >= 4 && running_log.contains("running total_ticks") {
-            break kids;
+            return (run, kids);
         }
         assert!(Instant::now() < deadline, "the run did not start: {kids:?}");
         std::thread::sleep(Duration::from_millis(200));
-    };
+    }
+}
+
+/// The simulated time the sim-server says last in its log (where it stopped).
+fn sim_end_s(out: &std::path::Path) -> f64 {
+    let sim_log = std::fs::read_to_string(out.join("logs/sim.log")).unwrap();
+    sim_log
+        .lines()
+        .rev()
+        .find_map(|l| l.split("sim_time_s=").nth(1))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("the sim-server's last words: {sim_log}"))
+}
+
+/// The simulated time (second column) of a CSV's last row, after checking that every row has
+/// the header's number of fields (no torn last line).
+fn csv_end_s(path: &std::path::Path) -> f64 {
+    let csv = std::fs::read_to_string(path).unwrap();
+    let mut lines = csv.lines().filter(|l| !l.is_empty());
+    let fields = lines.next().expect("a header").split(',').count();
+    let mut last = f64::NAN;
+    for (i, row) in lines.enumerate() {
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells.len(), fields, "{}: row {i}: {row}", path.display());
+        last = cells[1].parse().unwrap();
+    }
+    last
+}
+
+#[test]
+fn a_launcher_stopped_with_sigint_closes_every_file() {
+    let out = out_dir("sigint");
+    let (mut run, kids) = start_a_long_stand(&out);
+    std::thread::sleep(Duration::from_secs(6));
+    // SAFETY: kill(2) on the launcher this test started.
+    unsafe {
+        libc::kill(run.pid() as i32, libc::SIGINT);
+    }
+    assert!(
+        run.wait_exit(Duration::from_secs(20)),
+        "pacc run did not stop"
+    );
+    assert_eq!(run.exit_code(), Some(1), "{}", run.log_text());
+    assert!(
+        kids.iter().all(|p| !pid_running(*p)),
+        "children left running"
+    );
+    let end_s = sim_end_s(&out);
+    assert!(end_s > 5.0, "the run got to {end_s} s");
+
+    let metrics: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(metrics["completed"], false, "{metrics}");
+    assert_eq!(metrics["stop_reason"], "interrupted", "{metrics}");
+    // The MCAP file is whole: a summary that counts every message, read to the end of the run.
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .expect("a readable summary")
+        .expect("a summary");
+    let mut last_s = 0.0f64;
+    let mut n = 0u64;
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        last_s = last_s.max(m.expect("every message reads").log_time as f64 * 1e-9);
+        n += 1;
+    }
+    assert_eq!(summary.stats.expect("statistics").message_count, n);
+    assert!(last_s > end_s - 0.1, "run.mcap to {last_s} s of {end_s} s");
+    assert!(!out.join("run.mcap.partial").exists());
+    // Every CSV to the run's last rows, with no torn line.
+    for name in ["robot-0-ground-truth.csv", "robot-0-telemetry.csv"] {
+        let t = csv_end_s(&out.join(name));
+        assert!(t > end_s - 0.1, "{name} to {t} s of {end_s} s");
+    }
+}
+
+#[test]
+fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readable() {
+    let out = out_dir("orphans");
+    let (mut run, kids) = start_a_long_stand(&out);
     // Long enough that unflushed files would miss seconds (an MCAP chunk holds several).
     std::thread::sleep(Duration::from_secs(8));
     assert!(
-        kids.iter().all(|p| running(*p)),
+        kids.iter().all(|p| pid_running(*p)),
         "every child runs before the kill"
     );
     run.kill();
     let killed = Instant::now();
-    while kids.iter().any(|p| running(*p)) && killed.elapsed() < Duration::from_secs(5) {
+    while kids.iter().any(|p| pid_running(*p)) && killed.elapsed() < Duration::from_secs(5) {
         std::thread::sleep(Duration::from_millis(50));
     }
-    let left: Vec<u32> = kids.iter().copied().filter(|p| running(*p)).collect();
+    let left: Vec<u32> = kids.iter().copied().filter(|p| pid_running(*p)).collect();
     let took = killed.elapsed();
     // Leave nothing behind even when the assertion fails.
     for p in &left {
@@ -90,14 +145,7 @@ fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readab
     );
 
     // How far the run got: the sim-server, stopped by the launcher's death, says so last.
-    let sim_log = std::fs::read_to_string(out.join("logs/sim.log")).unwrap();
-    let end_s: f64 = sim_log
-        .lines()
-        .rev()
-        .find_map(|l| l.split("sim_time_s=").nth(1))
-        .and_then(|v| v.split_whitespace().next())
-        .and_then(|v| v.parse().ok())
-        .unwrap_or_else(|| panic!("the sim-server's last words: {sim_log}"));
+    let end_s = sim_end_s(&out);
     assert!(end_s > 5.0, "the run got to {end_s} s");
     // The MCAP file, never closed: its messages read in order up to its open last chunk, at
     // most the last second short of the run.
@@ -114,13 +162,7 @@ fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readab
         "run.mcap: {n} messages, to {last_s} s of {end_s} s"
     );
     // The CSVs: whole rows up to at most the last second.
-    let csv = std::fs::read_to_string(out.join("robot-0-ground-truth.csv")).unwrap();
-    let last_row = csv.lines().rfind(|l| !l.is_empty()).unwrap();
-    let t: f64 = last_row
-        .split(',')
-        .nth(1)
-        .and_then(|v| v.parse().ok())
-        .unwrap();
+    let t = csv_end_s(&out.join("robot-0-ground-truth.csv"));
     assert!(t > end_s - 1.5, "ground truth to {t} s of {end_s} s");
     // `pacc recover` makes it a whole MCAP file: every message, an index, a summary.
     let rec = std::process::Command::new(bin("pacc"))

@@ -8,6 +8,11 @@ use std::time::Instant;
 /// on (earlier: an ordinary start, the first frames having been skipped or dropped).
 pub const JOIN_AFTER_S: f64 = 0.5;
 
+/// A frame this much simulated time after the one answered last means the episode went on
+/// without this agent (its link was down, the sim-server put its robot in the safe mode): the
+/// controller's state is stale, and the agent starts over from the robot's.
+pub const GAP_S: f64 = 0.5;
+
 /// What to do with a sensor frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Admit {
@@ -27,6 +32,8 @@ pub struct Link {
     pub back_at: Option<Instant>,
     /// The tick answered last.
     pub last_tick: Option<u64>,
+    /// The simulated time of that tick.
+    pub last_time_s: Option<f64>,
     /// When a frame was last admitted.
     pub last_frame_at: Option<Instant>,
 }
@@ -49,11 +56,24 @@ impl Link {
             // The sim-server sent this tick again (this agent came up while it waited).
             Some(t) if frame.tick == t && !self.sim_lost => return Admit::Duplicate,
             Some(t) if frame.tick < t => Some("the tick went backwards: new episode"),
+            Some(_)
+                if self
+                    .last_time_s
+                    .is_some_and(|t| frame.sim_time_s - t > GAP_S) =>
+            {
+                Some("frames missed: the episode went on without this agent")
+            }
             _ if self.sim_lost => Some("first frame from the sim-server after it came back"),
             _ if stale => Some("sensor data back after being stale"),
             None if frame.sim_time_s >= JOIN_AFTER_S => Some("joined a running episode"),
             _ => None,
         })
+    }
+
+    /// `frame` is answered.
+    pub fn answered(&mut self, frame: &SensorFrame) {
+        self.last_tick = Some(frame.tick);
+        self.last_time_s = Some(frame.sim_time_s);
     }
 
     /// The agent restarted: the link is fresh again.

@@ -8,9 +8,13 @@
 //!   backwards): the agent starts afresh from the next frame (new controller state, new MPC
 //!   thread).
 //! - **Stale sensor data in real time** (no frame for `4 × stale_command_s`, at least 0.2 s, e.g.
-//!   a cut link; the sim-server damps the robot already after `stale_command_s`): the agent makes
-//!   its robot safe (publishes a `Damp` command) and counts the event. When frames have kept
-//!   coming for [`RESYNC`] it re-initialises from the current state.
+//!   a cut link; the sim-server puts the robot in its safe mode already after
+//!   `stale_command_s`): the agent makes its robot safe (publishes a `Damp` command: the robot
+//!   sits down) and counts the event. When frames have kept coming for [`RESYNC`] it
+//!   re-initialises from the current state.
+//! - **Frames resume after a gap** of more than [`GAP_S`] of simulated time (in lockstep:
+//!   the link was down, e.g. the router restarted, and the sim-server went on without this
+//!   agent): it re-initialises from the current state.
 //! - **Joining a running episode** (a restarted agent, or one whose data was stale): the agent
 //!   first stands the robot up (see [`Supervisor`]), then walks again with a fresh controller.
 //!
@@ -23,7 +27,7 @@ mod supervisor;
 mod worker;
 
 pub use io::{Bus, BusError, Clock, Closed, Event, SystemClock};
-pub use link::{Admit, Link, JOIN_AFTER_S};
+pub use link::{Admit, Link, GAP_S, JOIN_AFTER_S};
 pub use report::{build as build_report, Counters};
 pub use supervisor::{Mode, Supervisor, Tick};
 pub use worker::{MpcWorker, PLAN_WAIT};
@@ -128,7 +132,7 @@ impl<B: Bus, C: Clock> Loop<'_, B, C> {
             last_tick = tick,
             stale_ms = stale_for.unwrap_or_default().as_secs_f64() * 1e3,
             count = self.n.stale_events,
-            "sensor data stale: robot made safe (damping)"
+            "sensor data stale: robot made safe (it sits down)"
         );
         let safe = JointCommand {
             robot: self.sup.id(),
@@ -193,7 +197,7 @@ impl<B: Bus, C: Clock> Loop<'_, B, C> {
             self.n.reinits += 1;
             self.link.restarted();
         }
-        self.link.last_tick = Some(frame.tick);
+        self.link.answered(&frame);
         self.link.last_frame_at = Some(self.clock.now());
 
         // Lockstep leader: hold the answer until a velocity window covers this tick.
@@ -217,7 +221,7 @@ impl<B: Bus, C: Clock> Loop<'_, B, C> {
                 // this agent yet, or timed out): answer the newer frame instead.
                 Some(Sim::Frame(newer)) if newer.tick > frame.tick => {
                     self.n.skipped += 1;
-                    self.link.last_tick = Some(newer.tick);
+                    self.link.answered(&newer);
                     frame = newer;
                 }
                 // The same tick again (sent once more for an agent that just came up), or older.

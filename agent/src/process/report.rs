@@ -35,6 +35,8 @@ pub fn build(id: RobotId, n: &Counters, st: &AgentStats) -> AgentReport {
         ticks_answered: n.answered,
         bad_messages: n.bad,
         cmd_vel_timeouts: n.cmd_vel_timeouts,
+        stale_sensor_events: n.stale_events,
+        reinits: n.reinits,
         mpc_solve_ms_median: pct(0.5),
         mpc_solve_ms_p99: pct(0.99),
         mpc_failures: st.mpc_failures,
@@ -67,10 +69,13 @@ mod tests {
         let n = Counters {
             answered: 7,
             bad: 2,
+            stale_events: 4,
+            reinits: 5,
             ..Counters::default()
         };
         let r = build(RobotId(1), &n, &st);
         assert_eq!((r.ticks_answered, r.bad_messages, r.mpc_solves), (7, 2, 3));
+        assert_eq!((r.stale_sensor_events, r.reinits), (4, 5));
         assert_eq!(r.mpc_solve_ms_median, Some(2.0));
         assert_eq!(r.mpc_solve_ms_p99, Some(3.0));
         assert_eq!(r.zmp_margin_min_m, Some(-0.01));

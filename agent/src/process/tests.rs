@@ -214,6 +214,25 @@ fn a_tick_going_backwards_starts_a_new_episode() {
 }
 
 #[test]
+fn frames_resuming_after_a_gap_restart_the_agent() {
+    // The link was down (a router restart): the sim-server went on for 0.8 s without this agent.
+    let s = scenario("stand", "lockstep");
+    let (out, bus) = play(
+        &s,
+        vec![
+            window(0, 1000),
+            at(&s, 10),
+            at(&s, 11),
+            at(&s, 400),
+            window(0, 1000),
+            at(&s, 401),
+        ],
+    );
+    assert_eq!(bus.answers(), [(10, T), (11, T), (400, T), (401, T)]);
+    assert_eq!((out.counters.reinits, out.counters.skipped), (1, 0));
+}
+
+#[test]
 fn a_sim_server_gone_and_back_restarts_even_on_the_same_tick() {
     let s = scenario("stand", "lockstep");
     let (out, bus) = play(
@@ -307,20 +326,23 @@ fn joining_a_running_episode_rises_and_stands_before_walking() {
             lying(1.0),
             window(0, 10_000),
             lying(1.5),
+            lying(2.0),
+            lying(2.5),
             home(3.0),
             home(3.5),
+            home(3.9),
             home(4.1),
         ],
     );
     assert_eq!(out.counters.reinits, 1, "joined at 1 s");
-    assert_eq!(bus.commands.len(), 5);
+    assert_eq!(bus.commands.len(), 8);
     // Rising sends no telemetry; the stand controller's hold does, then the walking controller.
     let controllers: Vec<&str> = bus
         .telemetry
         .iter()
         .map(|t| t.controller.as_str())
         .collect();
-    assert_eq!(controllers, ["stand", "stand", "walk"]);
+    assert_eq!(controllers, ["stand", "stand", "stand", "walk"]);
     assert_eq!(bus.telemetry[0].tick, 1500);
 }
 

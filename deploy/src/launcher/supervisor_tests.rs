@@ -165,6 +165,8 @@ fn agent_report(id: u16) -> AgentReport {
         ticks_answered: 5000,
         bad_messages: 0,
         cmd_vel_timeouts: 0,
+        stale_sensor_events: 0,
+        reinits: 0,
         mpc_solve_ms_median: None,
         mpc_solve_ms_p99: None,
         mpc_failures: 0,

@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 pub enum CommandMode {
     /// Apply `tau_nm` (clipped to the actuator limits).
     Torque,
-    /// Ignore `tau_nm`; the driver damps every joint (the safe mode).
+    /// Ignore `tau_nm`; the robot's safe mode: its driver sits it down under damping (a soft
+    /// pull of every leg joint to the crouch pose).
     Damp,
 }
 

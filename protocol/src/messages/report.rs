@@ -88,6 +88,11 @@ pub struct AgentReport {
     pub bad_messages: u64,
     /// Ticks at which the agent had to wait past its timeout for a velocity command.
     pub cmd_vel_timeouts: u64,
+    /// Real time: times the sensor data went stale and the agent made its robot safe.
+    pub stale_sensor_events: u64,
+    /// Times the agent started over from the robot's current state (a new episode, joining a
+    /// running one, sensor data back after being stale).
+    pub reinits: u64,
     /// Median MPC solve time (None when no MPC ran).
     pub mpc_solve_ms_median: Option<f64>,
     /// 99th percentile MPC solve time.
@@ -215,8 +220,11 @@ pub struct RobotStats {
     pub missed_ticks: u64,
     /// Command messages from this robot's key the sim-server refused.
     pub bad_messages: u64,
-    /// Ticks the robot spent in damping mode.
+    /// Ticks the robot spent in the safe mode (sitting down under damping: its agent lost, its
+    /// commands stale, or the agent asking for it).
     pub damped_ticks: u64,
+    /// Times the robot went into the safe mode (a run of safe ticks counts once).
+    pub safe_stops: u64,
     /// Lockstep: median wall time from publishing this robot's sensor frame for a tick to
     /// receiving its command for that tick, in µs (None in real time or without a command).
     pub round_trip_us_median: Option<f64>,

@@ -61,8 +61,8 @@ pub trait SimWorld {
     fn sensor_frame(&self, idx: usize, tick: u64) -> SensorFrame;
     /// Applies leg torques to robot `idx`.
     fn set_torques(&mut self, idx: usize, tau_nm: &[f64]);
-    /// Damping mode for robot `idx`: τ = −kd·q̇.
-    fn set_damping(&mut self, idx: usize, kd_nm_s_per_rad: f64);
+    /// The safe mode of robot `idx`: it sits down under damping.
+    fn sit_down(&mut self, idx: usize);
     /// Steps one control tick.
     fn step_tick(&mut self);
     /// Simulated time.
@@ -103,8 +103,8 @@ impl SimWorld for World {
     fn set_torques(&mut self, idx: usize, tau_nm: &[f64]) {
         World::set_torques(self, idx, tau_nm)
     }
-    fn set_damping(&mut self, idx: usize, kd_nm_s_per_rad: f64) {
-        World::set_damping(self, idx, kd_nm_s_per_rad)
+    fn sit_down(&mut self, idx: usize) {
+        World::sit_down(self, idx)
     }
     fn step_tick(&mut self) {
         World::step_tick(self)

@@ -37,9 +37,6 @@ use pacc_protocol::scenario::{Payload, Scenario, StepMode};
 use pacc_runtime::process::Shutdown;
 use std::time::{Duration, Instant};
 
-/// Damping gain of the safe mode.
-pub const DAMP_KD_NM_S_PER_RAD: f64 = 5.0;
-
 /// Options of one sim-server run.
 #[derive(Debug, Clone)]
 pub struct SimOptions {
@@ -247,7 +244,7 @@ impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
     }
 }
 
-/// Puts robot `i` in damping mode for this tick. The first damped tick after its agent's
+/// Puts robot `i` in the safe mode for this tick (it sits down under damping). The first tick after its agent's
 /// liveliness was lost is logged with the detection latency (ticks and simulated seconds from
 /// the loss) and the wall time the tick waited.
 fn damp<W: SimWorld>(
@@ -258,8 +255,8 @@ fn damp<W: SimWorld>(
     scenario: &Scenario,
     waited: Duration,
 ) {
-    world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
-    s.stats.damped_ticks += 1;
+    world.sit_down(i);
+    s.stats.safe_tick();
     if let Some(lost) = s.lost_at.take() {
         let ticks = tick.saturating_sub(lost);
         tracing::warn!(
@@ -269,7 +266,7 @@ fn damp<W: SimWorld>(
             latency_ticks = ticks,
             latency_s = ticks as f64 * scenario.control_dt_s,
             tick_wait_ms = waited.as_secs_f64() * 1e3,
-            "robot damped after its agent was lost"
+            "robot in the safe mode after its agent was lost"
         );
     }
 }
@@ -285,10 +282,13 @@ fn apply<W: SimWorld>(
 ) {
     *commanded = true;
     match c.mode {
-        CommandMode::Torque => world.set_torques(i, &c.tau_nm),
+        CommandMode::Torque => {
+            world.set_torques(i, &c.tau_nm);
+            stats.driven_tick();
+        }
         CommandMode::Damp => {
-            world.set_damping(i, DAMP_KD_NM_S_PER_RAD);
-            stats.damped_ticks += 1;
+            world.sit_down(i);
+            stats.safe_tick();
         }
     }
 }

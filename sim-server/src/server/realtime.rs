@@ -63,7 +63,7 @@ impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
                             live = s.live,
                             x_m = pos[0],
                             y_m = pos[1],
-                            "commands stale: damping"
+                            "commands stale: the robot sits down (safe mode)"
                         );
                         s.stale_since = Some(tick);
                     }

@@ -67,7 +67,7 @@ impl SimWorld for FakeWorld {
     fn set_torques(&mut self, idx: usize, tau_nm: &[f64]) {
         self.now[idx] = Some(Applied::Torque(tau_nm[0]));
     }
-    fn set_damping(&mut self, idx: usize, _kd: f64) {
+    fn sit_down(&mut self, idx: usize) {
         self.now[idx] = Some(Applied::Damp);
     }
     fn step_tick(&mut self) {

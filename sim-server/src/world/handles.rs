@@ -34,6 +34,8 @@ pub(super) struct RobotHandles {
     pub(super) arm_qpos: [usize; N_ARM_JOINTS],
     pub(super) actuators: [usize; N_LEG_JOINTS],
     pub(super) torque_limit: [f64; N_LEG_JOINTS],
+    /// The crouch pose per leg joint, where the safe mode sits the robot down.
+    pub(super) crouch_q: [f64; N_LEG_JOINTS],
     pub(super) sensors: SensorAdr,
 }
 
@@ -55,6 +57,7 @@ pub(super) fn handles(
     let mut leg_dof = [0; N_LEG_JOINTS];
     let mut actuators = [0; N_LEG_JOINTS];
     let mut torque_limit = [0.0; N_LEG_JOINTS];
+    let mut crouch_q = [0.0; N_LEG_JOINTS];
     let mut q = [0; N_LEG_JOINTS];
     let mut dq = [0; N_LEG_JOINTS];
     let mut tau = [0; N_LEG_JOINTS];
@@ -66,6 +69,7 @@ pub(super) fn handles(
             leg_dof[i] = model.jnt_dofadr()[j] as usize;
             actuators[i] = find(MjtObjBase::mjOBJ_ACTUATOR, n.motor(leg, link))?;
             torque_limit[i] = scenario.robot.torque_limit_nm[link];
+            crouch_q[i] = scenario.robot.crouch_q_rad[link];
             q[i] = sensor(format!("q_{leg}_{link}"))?;
             dq[i] = sensor(format!("dq_{leg}_{link}"))?;
             tau[i] = sensor(format!("tau_{leg}_{link}"))?;
@@ -99,6 +103,7 @@ pub(super) fn handles(
         arm_qpos,
         actuators,
         torque_limit,
+        crouch_q,
         sensors: SensorAdr {
             q,
             dq,

@@ -55,6 +55,12 @@ pub struct BasePose {
     pub lin_vel_m_s: [f64; 3],
 }
 
+/// Stiffness of the safe mode's pull to the crouch pose: soft, so that the robot sits down
+/// rather than springs into the pose.
+pub const SIT_KP_NM_PER_RAD: f64 = 20.0;
+/// Damping of the safe mode.
+pub const SIT_KD_NM_S_PER_RAD: f64 = 5.0;
+
 /// The simulated world.
 pub struct World {
     xml: String,
@@ -174,16 +180,19 @@ impl World {
         }
     }
 
-    /// Damping mode for robot `idx`: τ = −kd·q̇ on every leg joint.
-    pub fn set_damping(&mut self, idx: usize, kd_nm_s_per_rad: f64) {
-        let r = self.robots[idx].clone();
-        let tau: Vec<f64> = {
-            let qvel = self.data.qvel();
-            r.leg_dof
-                .iter()
-                .map(|d| -kd_nm_s_per_rad * qvel[*d])
-                .collect()
-        };
+    /// The safe mode of robot `idx`, as a quadruped's own low-level controller does when its
+    /// commands stop: it sits down under damping, τ = kp·(q_crouch − q) − kd·q̇ on every leg
+    /// joint. The soft pull folds the legs under the hips so that the trunk comes down level on
+    /// its feet; pure damping lets the legs splay and can roll a moving robot over.
+    pub fn sit_down(&mut self, idx: usize) {
+        let r = &self.robots[idx];
+        let (qpos, qvel) = (self.data.qpos(), self.data.qvel());
+        let tau: Vec<f64> = (0..r.leg_dof.len())
+            .map(|i| {
+                SIT_KP_NM_PER_RAD * (r.crouch_q[i] - qpos[r.leg_qpos[i]])
+                    - SIT_KD_NM_S_PER_RAD * qvel[r.leg_dof[i]]
+            })
+            .collect();
         self.set_torques(idx, &tau);
     }
 
