@@ -16,7 +16,9 @@
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`pendulum`]: the spring- and tension-aware pendulum check of a rigid bar.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
-//! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments.
+//! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments;
+//!   [`acl_log`]: its log of what its access control refused.
+//! - [`acl_probe`]: `pacc acl-probe`: a rogue process that checks a deployment's access control.
 //! - [`sweep`]: `pacc sweep`: one scenario run per combination of overridden settings, with a
 //!   table of the outcomes (falls, ZMP, circuit).
 //! - [`campaign`]: `pacc campaign` and `campaign-merge`: randomized runs drawn from a seed, in

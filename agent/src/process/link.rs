@@ -56,6 +56,8 @@ impl Link {
             // The sim-server sent this tick again (this agent came up while it waited).
             Some(t) if frame.tick == t && !self.sim_lost => return Admit::Duplicate,
             Some(t) if frame.tick < t => Some("the tick went backwards: new episode"),
+            _ if self.sim_lost => Some("first frame from the sim-server after it came back"),
+            _ if stale => Some("sensor data back after being stale"),
             Some(_)
                 if self
                     .last_time_s
@@ -63,8 +65,6 @@ impl Link {
             {
                 Some("frames missed: the episode went on without this agent")
             }
-            _ if self.sim_lost => Some("first frame from the sim-server after it came back"),
-            _ if stale => Some("sensor data back after being stale"),
             None if frame.sim_time_s >= JOIN_AFTER_S => Some("joined a running episode"),
             _ => None,
         })
