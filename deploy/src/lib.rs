@@ -12,9 +12,11 @@
 //! - [`recorder`]: per-robot CSV time series (telemetry with the truth of its tick, ground
 //!   truth); [`truth_join`] pairs the telemetry with the truth as they arrive.
 //! - [`estimation`]: the agents' state estimates against the truth (errors, drift).
-//! - [`plots`]: PNG plots laid out like the paper's Fig. 5, and the estimate against the truth.
+//! - [`plots`]: PNG plots laid out like the paper's Fig. 5, and the estimate against the truth;
+//!   [`fig5_circuit`]: Fig. 5 of a circuit run, the stairs and the rocks in two columns.
 //! - [`metrics`]: the `metrics.json` document.
 //! - [`pendulum`]: the spring- and tension-aware pendulum check of a rigid bar.
+//! - [`stop`]: after the operator's stop, each robot's time to rest and drift.
 //! - [`inject`]: `pacc inject`: malformed traffic on one robot's keys, for bad-input tests.
 //! - [`router`]: `pacc router`: an embedded Zenoh router for multi-host deployments;
 //!   [`acl_log`]: its log of what its access control refused.
@@ -36,6 +38,7 @@ pub mod batch;
 pub mod campaign;
 pub mod cli;
 pub mod estimation;
+pub mod fig5_circuit;
 pub mod inject;
 pub mod launcher;
 pub mod metrics;
@@ -44,6 +47,7 @@ pub mod plots;
 pub mod recorder;
 pub mod recover;
 pub mod router;
+pub mod stop;
 pub mod sweep;
 #[cfg(test)]
 mod test_support;

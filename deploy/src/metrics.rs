@@ -141,6 +141,9 @@ pub struct Metrics {
     pub payload: Option<PayloadStats>,
     /// On the circuit: whether it was completed.
     pub circuit_completed: Option<bool>,
+    /// After the operator's stop: each robot's time to rest and drift (None: the leader never
+    /// stopped before the end, or too late to tell).
+    pub after_stop: Option<crate::stop::AfterStop>,
     /// The child processes.
     pub processes: Vec<ProcessOutcome>,
 }
@@ -221,6 +224,7 @@ impl Metrics {
             robots,
             payload: sim.payload.clone(),
             circuit_completed: sim.circuit_completed,
+            after_stop: None,
             processes,
         }
     }
@@ -249,6 +253,25 @@ impl Metrics {
                 r.pendulum = Some(c);
             }
         }
+    }
+
+    /// Adds the team's rest and drift after the operator's stop: the leader robot's last
+    /// non-zero command, else the human's hand's last move.
+    pub fn add_after_stop(
+        &mut self,
+        scenario: &Scenario,
+        rows: &BTreeMap<u16, Vec<Telemetry>>,
+        truth: &BTreeMap<u16, Vec<pacc_protocol::messages::report::GroundTruth>>,
+        hand: &[(f64, [f64; 4])],
+    ) {
+        let leader = scenario.robots.iter().find(|r| r.role == Role::Leader);
+        let stop = match leader {
+            Some(l) => rows
+                .get(&l.id)
+                .and_then(|r| crate::stop::stop_time_from_commands(r)),
+            None => crate::stop::stop_time_from_hand(hand),
+        };
+        self.after_stop = stop.and_then(|t| crate::stop::after_stop(truth, t));
     }
 
     /// Adds each robot's estimator errors from its estimate/truth pairs

@@ -27,12 +27,44 @@ pub(crate) fn register_font() {
     });
 }
 
-const COLORS: [RGBColor; 4] = [
+pub(crate) const COLORS: [RGBColor; 4] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
 ];
+
+/// What a panel of Fig. 5 plots of a telemetry row.
+pub(crate) type Series = fn(&Telemetry) -> Option<f64>;
+
+/// The ZMP panel's title.
+pub(crate) const ZMP_TITLE: &str = "ZMP margin [m]";
+
+/// The four rows of Fig. 5, top to bottom.
+pub(crate) const FIG5_ROWS: [(&str, Series); 4] = [
+    ("forward velocity command [m/s]", |t| Some(t.cmd_vel[0])),
+    ("estimated longitudinal force [N]", |t| {
+        Some(t.arm_force_longitudinal_n)
+    }),
+    ("sagittal moment [N m]", |t| Some(t.arm_moment_sagittal_nm)),
+    (ZMP_TITLE, |t| t.zmp_margin_m),
+];
+
+/// A panel's value range over `values`; the ZMP panel's always holds 0 and 1.5 × the margin.
+pub(crate) fn panel_range(
+    values: impl Iterator<Item = f64>,
+    zmp: bool,
+    margin_m: f64,
+) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    if zmp {
+        (lo.min(0.0), hi.max(margin_m * 1.5))
+    } else {
+        (lo, hi)
+    }
+}
 
 /// Writes `path` (PNG, 1200 × 1400) from the recorded telemetry of every robot.
 pub fn fig5(
@@ -50,27 +82,13 @@ pub fn fig5(
         .flat_map(|r| r.last())
         .map(|t| t.sim_time_s)
         .fold(1.0, f64::max);
-    type Series = fn(&Telemetry) -> Option<f64>;
-    let series: [(&str, Series); 4] = [
-        ("forward velocity command [m/s]", |t| Some(t.cmd_vel[0])),
-        ("estimated longitudinal force [N]", |t| {
-            Some(t.arm_force_longitudinal_n)
-        }),
-        ("sagittal moment [N m]", |t| Some(t.arm_moment_sagittal_nm)),
-        ("ZMP margin [m]", |t| t.zmp_margin_m),
-    ];
-    for (panel, (title, get)) in panels.iter().zip(series) {
-        let values: Vec<f64> = rows.values().flatten().filter_map(get).collect();
-        let (mut lo, mut hi) = values
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(*v), b.max(*v))
-            });
-        if title.starts_with("ZMP") {
-            lo = lo.min(0.0);
-            hi = hi.max(margin_m * 1.5);
-        }
-        let mut chart = time_panel(panel, title, t_max, (lo, hi))?;
+    for (panel, (title, get)) in panels.iter().zip(FIG5_ROWS) {
+        let range = panel_range(
+            rows.values().flatten().filter_map(get),
+            title == ZMP_TITLE,
+            margin_m,
+        );
+        let mut chart = time_panel(panel, title, (0.0, t_max), range)?;
         for (i, (id, r)) in rows.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let pts: Vec<(f64, f64)> = r
@@ -78,15 +96,9 @@ pub fn fig5(
                 .filter_map(|t| get(t).map(|v| (t.sim_time_s, v)))
                 .collect();
             let label = format!("robot {id} ({})", roles.get(id).map_or("", |s| s.as_str()));
-            chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                .map_err(|e| anyhow!("{e}"))?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
-                });
+            draw_line(&mut chart, pts, color, 2, label)?;
         }
-        if title.starts_with("ZMP") {
+        if title == ZMP_TITLE {
             chart
                 .draw_series(DashedLineSeries::new(
                     vec![(0.0, margin_m), (t_max, margin_m)],
@@ -176,7 +188,7 @@ pub fn estimate(
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, v)| {
                 (a.min(*v), b.max(*v))
             });
-        let mut chart = time_panel(panel, title, t_max, (lo, hi))?;
+        let mut chart = time_panel(panel, title, (0.0, t_max), (lo, hi))?;
         for (i, (id, [est, truth])) in lines.into_iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
             let label = format!("robot {id} ({})", roles.get(&id).map_or("", |s| s.as_str()));
@@ -218,12 +230,12 @@ pub fn estimate(
     Ok(())
 }
 
-/// One time-series panel of a figure: its caption, a time axis to `t_max` and a value axis over
-/// `(lo, hi)` padded by 8 % (−1…1 when there are no values).
-fn time_panel<'a, 'b>(
+/// One time-series panel of a figure: its caption, a time axis over `(t0, t1)` and a value axis
+/// over `(lo, hi)` padded by 8 % (−1…1 when there are no values).
+pub(crate) fn time_panel<'a, 'b>(
     panel: &'a DrawingArea<BitMapBackend<'b>, Shift>,
     title: &str,
-    t_max: f64,
+    (t0, t1): (f64, f64),
     (mut lo, mut hi): (f64, f64),
 ) -> Result<ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>> {
     if !lo.is_finite() || !hi.is_finite() {
@@ -235,7 +247,7 @@ fn time_panel<'a, 'b>(
         .margin(12)
         .x_label_area_size(32)
         .y_label_area_size(64)
-        .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
+        .build_cartesian_2d(t0..t1.max(t0 + 1e-3), (lo - pad)..(hi + pad))
         .map_err(|e| anyhow!("{e}"))?;
     chart
         .configure_mesh()
@@ -246,8 +258,26 @@ fn time_panel<'a, 'b>(
     Ok(chart)
 }
 
+/// One labelled line of `color`, `width` pixels wide (its legend mark one pixel wider).
+pub(crate) fn draw_line<'a, 'b: 'a>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    pts: Vec<(f64, f64)>,
+    color: RGBColor,
+    width: u32,
+    label: String,
+) -> Result<()> {
+    chart
+        .draw_series(LineSeries::new(pts, color.stroke_width(width)))
+        .map_err(|e| anyhow!("{e}"))?
+        .label(label)
+        .legend(move |(x, y)| {
+            PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(width + 1))
+        });
+    Ok(())
+}
+
 /// The legend box of a panel.
-fn draw_legend<'a, 'b: 'a>(
+pub(crate) fn draw_legend<'a, 'b: 'a>(
     chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
 ) -> Result<()> {
     chart

@@ -36,6 +36,8 @@ pub struct Recorder {
     pub rows: BTreeMap<u16, Vec<Telemetry>>,
     /// Ground-truth records per robot (to compare the agents' estimates with).
     pub truth_rows: BTreeMap<u16, Vec<GroundTruth>>,
+    /// The simulated human's hand (time, x, y, z, heading), for the moment it stops.
+    pub hand: Vec<(f64, [f64; 4])>,
     joins: BTreeMap<u16, TruthJoin>,
     telemetry: BTreeMap<u16, BufWriter<File>>,
     truth: BTreeMap<u16, BufWriter<File>>,
@@ -178,6 +180,7 @@ impl Recorder {
             force_series: BTreeMap::new(),
             rows: BTreeMap::new(),
             truth_rows: BTreeMap::new(),
+            hand: Vec::new(),
             joins: BTreeMap::new(),
             telemetry: BTreeMap::new(),
             truth: BTreeMap::new(),
@@ -317,6 +320,9 @@ impl Recorder {
             self.payload = f.and_then(|mut f| writeln!(f, "{PAYLOAD_HEADER}").ok().map(|_| f));
         }
         let h = p.human;
+        if let Some(hand) = h {
+            self.hand.push((p.sim_time_s, hand));
+        }
         let ok = self.payload.as_mut().is_some_and(|f| {
             writeln!(
                 f,

@@ -8,7 +8,8 @@
 //! - [`follow`]: the closed-loop waypoint steering law on the leader robot's pose.
 //! - [`feedback`]: when each window is computed and from which reported pose, so that the
 //!   closed loop keeps lockstep runs deterministic.
-//! - [`teleop`]: terminal keys → velocity command.
+//! - [`teleop`]: terminal keys → velocity command; [`terminal`]: the terminal in
+//!   key-at-a-time mode while the leader is teleoperated.
 //! - [`plan`]: where the windows go (the route) and what they come from (script or feedback).
 //! - [`run`]: the leader's loop, on a [`run::Bus`] (publish windows, hear the clock, the
 //!   leader robot's pose and keys), tested without Zenoh.
@@ -20,4 +21,5 @@ pub mod plan;
 pub mod run;
 pub mod script;
 pub mod teleop;
+pub mod terminal;
 pub mod zenoh_bus;

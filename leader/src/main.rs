@@ -40,6 +40,10 @@ fn lead(cli: Cli) -> Result<()> {
     let route = Route::of(&scenario, &keys)?;
     let teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
     let session = cli.zenoh.open()?;
+    // Keys act on press; the terminal is put back when this guard goes, however `lead` ends.
+    let _terminal = teleop
+        .then(pacc_leader::terminal::KeyTerminal::stdin)
+        .flatten();
     let mut bus = ZenohBus::open(&session, &keys, &route, teleop)?;
     tracing::info!(targets = ?route.targets, teleop, "leader up");
     pacc_leader::run::run(&scenario, &route, teleop, &mut bus, &shutdown)?;

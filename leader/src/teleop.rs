@@ -1,4 +1,5 @@
-//! Terminal teleoperation: each line typed is a string of keys, applied in order.
+//! Terminal teleoperation: each key acts as it is pressed (the terminal in key-at-a-time mode,
+//! [`crate::terminal`]); keys that arrive together apply in order.
 //!
 //! `w` / `s`: forward speed up / down by 0.05 m/s; `a` / `d`: heading rate left / right by
 //! 0.1 rad/s; `q` / `e`: lateral speed left / right by 0.05 m/s; space or `x`: stop.
@@ -10,7 +11,7 @@ pub const MAX_VY_M_S: f64 = 0.2;
 /// Limit of the heading-rate command.
 pub const MAX_YAW_RATE_RAD_S: f64 = 0.6;
 
-/// Applies the keys of one line to the command (vx, vy, yaw rate).
+/// Applies keys to the command (vx, vy, yaw rate).
 pub fn apply_keys(mut cmd: [f64; 3], keys: &str) -> [f64; 3] {
     for k in keys.chars() {
         match k {

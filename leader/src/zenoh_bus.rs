@@ -22,7 +22,8 @@ pub struct ZenohBus {
 }
 
 impl ZenohBus {
-    /// Declares everything on `session` for `route`; `teleop` reads keys from stdin.
+    /// Declares everything on `session` for `route`; `teleop` reads keys from stdin as they come
+    /// (see [`crate::terminal`] for the terminal's mode).
     pub fn open(
         session: &zenoh::Session,
         keys: &Keys,
@@ -59,17 +60,18 @@ impl ZenohBus {
         if teleop {
             let txk = tx.clone();
             std::thread::spawn(move || {
+                use std::io::Read;
                 eprintln!(
-                    "teleop: type keys then Enter — w/s forward/back, a/d turn, q/e sideways, x stop"
+                    "teleop: keys act on press — w/s forward/back, a/d turn, q/e sideways, \
+                     x or space stop, Ctrl-C quits"
                 );
-                let mut line = String::new();
-                while std::io::stdin()
-                    .read_line(&mut line)
-                    .map(|n| n > 0)
-                    .unwrap_or(false)
-                {
-                    let _ = txk.send(Event::Keys(line.trim_end_matches('\n').to_string()));
-                    line.clear();
+                let mut byte = [0u8; 1];
+                let mut stdin = std::io::stdin().lock();
+                while stdin.read(&mut byte).map(|n| n > 0).unwrap_or(false) {
+                    let key = char::from(byte[0]).to_string();
+                    if txk.send(Event::Keys(key)).is_err() {
+                        break;
+                    }
                 }
             });
         }

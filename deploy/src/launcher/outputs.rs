@@ -5,7 +5,7 @@ use super::supervisor::Verdict;
 use crate::metrics::Metrics;
 use crate::recorder::Recorder;
 use anyhow::{Context, Result};
-use pacc_protocol::scenario::Scenario;
+use pacc_protocol::scenario::{Scenario, Terrain};
 use std::path::Path;
 use std::process::Command;
 
@@ -78,6 +78,12 @@ impl Outputs<'_> {
             &recorder.rows,
             scenario.leader.start_delay_s + 2.0,
         );
+        metrics.add_after_stop(
+            scenario,
+            &recorder.rows,
+            &recorder.truth_rows,
+            &recorder.hand,
+        );
         // The agents' estimates against the truth of the same ticks.
         let pairs = crate::estimation::pairs_by_robot(&recorder.rows, &recorder.truth_rows);
         metrics.add_estimator_analysis(&pairs);
@@ -92,9 +98,18 @@ impl Outputs<'_> {
             .any(|r| r.iter().any(|t| t.controller == "walk"))
         {
             let margin = scenario.controller.walk.mpc.zmp_margin_m;
-            if let Err(e) =
-                crate::plots::fig5(&self.out.join("fig5.png"), &recorder.rows, &roles, margin)
-            {
+            let fig5 = self.out.join("fig5.png");
+            // The circuit in the paper's two columns once every robot got past the stairs.
+            let phases = matches!(scenario.terrain, Terrain::Circuit)
+                .then(|| crate::fig5_circuit::phases(&recorder.truth_rows))
+                .flatten();
+            let written = match phases {
+                Some(p) => {
+                    crate::fig5_circuit::fig5_circuit(&fig5, &recorder.rows, &roles, margin, &p)
+                }
+                None => crate::plots::fig5(&fig5, &recorder.rows, &roles, margin),
+            };
+            if let Err(e) = written {
                 tracing::warn!("plot not written: {e:#}");
             }
         }
