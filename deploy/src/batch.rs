@@ -237,6 +237,7 @@ fn run_one(
             launch: launch.clone(),
             port: None,
             teleop: false,
+            gamepad: None,
             foxglove: None,
             video: false,
             quiet,

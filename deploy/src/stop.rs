@@ -11,8 +11,10 @@ use pacc_protocol::messages::report::{GroundTruth, Telemetry};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// At rest below this speed over one second, m/s.
+/// At rest below this speed, m/s…
 pub const REST_SPEED_M_S: f64 = 0.05;
+/// …taken over this window, s: the crawl's gait cycle.
+pub const SPEED_WINDOW_S: f64 = 2.0;
 /// The drift is measured from this long after the stop, s.
 pub const SETTLE_S: f64 = 3.0;
 /// ... over this long, s.
@@ -27,7 +29,7 @@ const HAND_STILL_M: f64 = 1e-6;
 pub struct RobotAfterStop {
     /// Seconds from the stop until the robot is at rest for good (None: it never was).
     pub rest_after_s: Option<f64>,
-    /// Largest speed over one second from `SETTLE_S` after the stop to the end, m/s.
+    /// Largest speed (over `SPEED_WINDOW_S`) from `SETTLE_S` after the stop to the end, m/s.
     pub max_speed_after_settle_m_s: f64,
     /// Horizontal displacement over the drift window, m.
     pub drift_m: f64,
@@ -78,17 +80,18 @@ pub fn robot_after(truth: &[GroundTruth], stop: f64) -> Option<(RobotAfterStop, 
     if end < stop + SETTLE_S {
         return None;
     }
-    // Speed over the second ending at each sample after the stop.
+    // Speed over the window ending at each sample after the stop.
     let speeds: Vec<(f64, f64)> = truth
         .iter()
-        .filter(|g| g.sim_time_s >= stop + 1.0)
+        .filter(|g| g.sim_time_s >= stop + SPEED_WINDOW_S)
         .filter_map(|g| {
-            let p0 = at(truth, g.sim_time_s - 1.0)?;
-            Some((g.sim_time_s, dist([g.base_pos_m[0], g.base_pos_m[1]], p0)))
+            let p0 = at(truth, g.sim_time_s - SPEED_WINDOW_S)?;
+            let d = dist([g.base_pos_m[0], g.base_pos_m[1]], p0);
+            Some((g.sim_time_s, d / SPEED_WINDOW_S))
         })
         .collect();
     let rest_after_s = match speeds.iter().rposition(|(_, v)| *v >= REST_SPEED_M_S) {
-        None => speeds.first().map(|_| 1.0),
+        None => speeds.first().map(|_| SPEED_WINDOW_S),
         Some(i) => speeds.get(i + 1).map(|(t, _)| t - stop),
     };
     let max_speed_after_settle_m_s = speeds
@@ -167,10 +170,11 @@ mod tests {
     fn a_robot_that_stops_is_at_rest_soon_and_one_that_creeps_drifts() {
         let (still, window) = robot_after(&run(0.0), 10.0).unwrap();
         assert!((window - 30.0).abs() < 1e-9);
-        // At rest once the last second's displacement is under 5 cm.
+        // At rest once the last 2 s moved it less than 10 cm.
         let rest = still.rest_after_s.unwrap();
-        assert!(rest > 1.0 && rest < 2.5, "{rest}");
-        assert!(still.drift_m < 1e-9 && still.max_speed_after_settle_m_s < 1e-9);
+        assert!((2.0..3.0).contains(&rest), "{rest}");
+        // From 3 s after the stop, the 2 s window still reaches back into the last 2.5 cm.
+        assert!(still.drift_m < 1e-9 && still.max_speed_after_settle_m_s < 0.02);
         let (creeping, _) = robot_after(&run(0.04), 10.0).unwrap();
         assert!(
             (creeping.drift_m - 1.2).abs() < 1e-6,

@@ -9,7 +9,8 @@
 //! - [`feedback`]: when each window is computed and from which reported pose, so that the
 //!   closed loop keeps lockstep runs deterministic.
 //! - [`teleop`]: terminal keys → velocity command; [`terminal`]: the terminal in
-//!   key-at-a-time mode while the leader is teleoperated.
+//!   key-at-a-time mode while the leader is teleoperated; [`gamepad`]: a gamepad's events →
+//!   velocity command, with a dead-man button.
 //! - [`plan`]: where the windows go (the route) and what they come from (script or feedback).
 //! - [`run`]: the leader's loop, on a [`run::Bus`] (publish windows, hear the clock, the
 //!   leader robot's pose and keys), tested without Zenoh.
@@ -17,6 +18,7 @@
 
 pub mod feedback;
 pub mod follow;
+pub mod gamepad;
 pub mod plan;
 pub mod run;
 pub mod script;

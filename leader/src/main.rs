@@ -24,6 +24,10 @@ struct Cli {
     /// Drive from the terminal instead of the scenario's script.
     #[arg(long)]
     teleop: bool,
+    /// Drive from a gamepad, Linux's joystick device (e.g. /dev/input/js0): left stick speed,
+    /// right stick turn, the left shoulder button held as dead-man.
+    #[arg(long, value_name = "DEVICE")]
+    gamepad: Option<PathBuf>,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -38,13 +42,14 @@ fn lead(cli: Cli) -> Result<()> {
     let scenario = Scenario::from_path(&cli.scenario)?;
     let keys = Keys::new(scenario.world_name(cli.world.as_deref())?);
     let route = Route::of(&scenario, &keys)?;
-    let teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
+    let keys_teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
+    let teleop = keys_teleop || cli.gamepad.is_some();
     let session = cli.zenoh.open()?;
     // Keys act on press; the terminal is put back when this guard goes, however `lead` ends.
-    let _terminal = teleop
+    let _terminal = keys_teleop
         .then(pacc_leader::terminal::KeyTerminal::stdin)
         .flatten();
-    let mut bus = ZenohBus::open(&session, &keys, &route, teleop)?;
+    let mut bus = ZenohBus::open(&session, &keys, &route, keys_teleop, cli.gamepad.as_deref())?;
     tracing::info!(targets = ?route.targets, teleop, "leader up");
     pacc_leader::run::run(&scenario, &route, teleop, &mut bus, &shutdown)?;
     drop(bus);

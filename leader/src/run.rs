@@ -26,8 +26,10 @@ pub enum Event {
     Clock(Clock),
     /// The leader robot's reported pose (tick, pose).
     Pose(u64, Pose2),
-    /// A line of teleop keys.
+    /// Teleop keys, as they were pressed.
     Keys(String),
+    /// The gamepad's command (vx, vy, yaw rate) after one of its events.
+    Pad([f64; 3]),
     /// A message that did not decode, or was not usable: key and reason.
     Bad(String, String),
 }
@@ -147,6 +149,11 @@ impl<'a> Leader<'a> {
                 self.teleop_cmd = apply_keys(self.teleop_cmd, &k);
                 tracing::info!(cmd = ?self.teleop_cmd, "teleop");
             }
+            Event::Pad(cmd) if cmd != self.teleop_cmd => {
+                self.teleop_cmd = cmd;
+                tracing::info!(cmd = ?self.teleop_cmd, "teleop (gamepad)");
+            }
+            Event::Pad(_) => {}
             Event::Pose(t, pose) => self.plan.on_pose(t, pose),
             Event::Bad(key, why) => self.bad.record(&key, &why),
         }

@@ -1,9 +1,11 @@
 //! The leader's [`Bus`] on Zenoh: the clock, the leader robot's ground truth when it closes a
-//! waypoint loop, the terminal's keys in teleop, and one publisher per target.
+//! waypoint loop, the terminal's keys in teleop, the gamepad's events, and one publisher per
+//! target.
 
+use crate::gamepad::{JsEvent, Pad};
 use crate::plan::Route;
 use crate::run::{clock_event, pose_event, Bus, Event, Received};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use pacc_protocol::encode;
 use pacc_protocol::keys::Keys;
 use pacc_protocol::messages::leader::VelocityWindow;
@@ -29,6 +31,7 @@ impl ZenohBus {
         keys: &Keys,
         route: &Route,
         teleop: bool,
+        gamepad: Option<&std::path::Path>,
     ) -> Result<Self> {
         let (tx, rx) = mpsc::channel::<Event>();
         let mut subscribers = Vec::new();
@@ -75,6 +78,13 @@ impl ZenohBus {
                 }
             });
         }
+        if let Some(path) = gamepad {
+            let mut pad = std::fs::File::open(path)
+                .with_context(|| format!("opening the gamepad {}", path.display()))?;
+            let txp = tx.clone();
+            let name = path.display().to_string();
+            std::thread::spawn(move || read_pad(&mut pad, &name, &txp));
+        }
         drop(tx);
         let mut publishers = Vec::new();
         for target in &route.targets {
@@ -98,6 +108,20 @@ impl ZenohBus {
             _token: token,
         })
     }
+}
+
+/// Reads joystick events from `pad` until it ends, sending each new command; a pad that goes
+/// away (unplugged, an error) stops the robot.
+fn read_pad(pad: &mut impl std::io::Read, name: &str, tx: &mpsc::Sender<Event>) {
+    let mut state = Pad::default();
+    let mut buf = [0u8; 8];
+    while pad.read_exact(&mut buf).is_ok() {
+        if state.apply(JsEvent::from_bytes(buf)) && tx.send(Event::Pad(state.command())).is_err() {
+            return;
+        }
+    }
+    tracing::warn!(pad = name, "gamepad gone: command zero");
+    let _ = tx.send(Event::Pad([0.0; 3]));
 }
 
 impl Bus for ZenohBus {

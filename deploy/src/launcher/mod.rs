@@ -53,6 +53,9 @@ pub struct RunArgs {
     /// Drive the leader from this terminal.
     #[arg(long)]
     pub teleop: bool,
+    /// Drive the leader from a gamepad (Linux's joystick device, e.g. /dev/input/js0).
+    #[arg(long, value_name = "DEVICE")]
+    pub gamepad: Option<PathBuf>,
     /// Render `run.mp4` after the run (`pacc render OUT` makes it later for any run).
     #[arg(long)]
     pub video: bool,
@@ -156,6 +159,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         frames: &frames_json,
         duration_s: args.launch.duration_s,
         teleop: args.teleop,
+        gamepad: args.gamepad.as_deref(),
     }
     .children(&bins);
     let mut procs = child::spawn_all(&specs, &args.out)?;

@@ -78,6 +78,8 @@ pub struct ChildPlan<'a> {
     pub duration_s: Option<f64>,
     /// Whether the leader is driven from this terminal.
     pub teleop: bool,
+    /// The gamepad that drives the leader, if one does.
+    pub gamepad: Option<&'a Path>,
 }
 
 impl ChildPlan<'_> {
@@ -97,11 +99,14 @@ impl ChildPlan<'_> {
             let extra = ["--robot-id".to_string(), id.to_string()];
             out.push(self.child(&format!("agent-{id}"), &bins.agent, &extra, false));
         }
-        let leader_extra: Vec<String> = if self.teleop {
+        let mut leader_extra: Vec<String> = if self.teleop {
             vec!["--teleop".into()]
         } else {
             vec![]
         };
+        if let Some(pad) = self.gamepad {
+            leader_extra.extend(["--gamepad".into(), pad.display().to_string()]);
+        }
         out.push(self.child("leader", &bins.leader, &leader_extra, self.teleop));
         out
     }
@@ -201,6 +206,7 @@ mod tests {
             frames: Path::new("/o/frames.json"),
             duration_s,
             teleop,
+            gamepad: None,
         }
     }
 
@@ -243,6 +249,20 @@ mod tests {
         assert!(leader.inherit_stdin && leader.args.contains(&"--teleop".into()));
         assert!(kids[..kids.len() - 1].iter().all(|c| !c.inherit_stdin));
         assert_eq!(flag(&kids[0].args, "--duration-s"), None);
+    }
+
+    #[test]
+    fn a_gamepad_goes_to_the_leader_only() {
+        let net = ZenohArgs::default();
+        let mut p = plan(&net, false, None);
+        p.gamepad = Some(Path::new("/dev/input/js0"));
+        let kids = p.children(&bins());
+        let leader = kids.last().unwrap();
+        assert_eq!(flag(&leader.args, "--gamepad"), Some("/dev/input/js0"));
+        assert!(!leader.inherit_stdin);
+        assert!(kids[..kids.len() - 1]
+            .iter()
+            .all(|c| flag(&c.args, "--gamepad").is_none()));
     }
 
     #[test]
