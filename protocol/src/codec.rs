@@ -5,7 +5,7 @@ use serde::{de::DeserializeOwned, Serialize};
 use thiserror::Error;
 
 /// The protocol version this build speaks. Bump it on any change of a message layout.
-pub const PROTOCOL_VERSION: u16 = 11;
+pub const PROTOCOL_VERSION: u16 = 12;
 
 /// Messages longer than this are refused before decoding (the largest real message is a few
 /// hundred bytes).

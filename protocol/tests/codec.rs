@@ -675,14 +675,14 @@ fn non_finite_values_survive_the_wire_bit_for_bit() {
 #[test]
 fn envelope_is_a_little_endian_u16_version() {
     assert_eq!(
-        PROTOCOL_VERSION, 11,
+        PROTOCOL_VERSION, 12,
         "a version bump must update protocol/README.md"
     );
     assert_eq!(
         MAX_MESSAGE_BYTES, 65536,
         "a new limit must update protocol/README.md"
     );
-    assert_eq!(&encode(&agent_report())[..2], &[0x0b, 0x00]);
+    assert_eq!(&encode(&agent_report())[..2], &[0x0c, 0x00]);
 }
 
 #[test]
@@ -694,7 +694,7 @@ fn joint_command_layout() {
         tau_nm: vec![],
     };
     // version 9 = 09 00 | robot varint 3 | tick varint 300 = ac 02 | variant 1 (Damp) | length 0
-    assert_eq!(encode(&damp), [0x0b, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
+    assert_eq!(encode(&damp), [0x0c, 0x00, 0x03, 0xac, 0x02, 0x01, 0x00]);
 
     let torque = JointCommand {
         robot: RobotId(200),
@@ -702,7 +702,7 @@ fn joint_command_layout() {
         mode: CommandMode::Torque,
         tau_nm: vec![1.0; 12],
     };
-    let mut expected = vec![0x0b, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
+    let mut expected = vec![0x0c, 0x00, 0xc8, 0x01, 0x00, 0x00, 12];
     for _ in 0..12 {
         expected.extend_from_slice(&1.0f64.to_le_bytes()); // 00 00 00 00 00 00 f0 3f
     }
@@ -718,7 +718,7 @@ fn velocity_window_layout() {
         vy_m_s: -2.0,
         yaw_rate_rad_s: 0.0,
     };
-    let mut expected = vec![0x0b, 0x00, 0x7f, 0x80, 0x01];
+    let mut expected = vec![0x0c, 0x00, 0x7f, 0x80, 0x01];
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0xe0, 0x3f]);
     expected.extend_from_slice(&[0, 0, 0, 0, 0, 0, 0x00, 0xc0]);
     expected.extend_from_slice(&[0; 8]);
@@ -731,13 +731,13 @@ fn sim_to_agent_layout() {
     let s = SimToAgent::Shutdown {
         reason: "ok".into(),
     };
-    assert_eq!(encode(&s), [0x0b, 0x00, 0x01, 0x02, b'o', b'k']);
+    assert_eq!(encode(&s), [0x0c, 0x00, 0x01, 0x02, b'o', b'k']);
 
     // Sensors: variant 0, then the frame's fields in order; fixed-size arrays carry no length,
     // bools are one byte each.
     let f = full_frame();
     let bytes = encode(&SimToAgent::Sensors(f.clone()));
-    let mut expected = vec![0x0b, 0x00, 0x00];
+    let mut expected = vec![0x0c, 0x00, 0x00];
     expected.extend_from_slice(&[0xac, 0x02]); // robot 300
     expected.extend_from_slice(&[0x87, 0xad, 0x4b]); // tick 1_234_567
     let mut push = |v: &[f64]| {
@@ -773,7 +773,7 @@ fn clock_and_report_layout() {
         state: RunState::Running,
         total_ticks: 2,
     };
-    let mut expected = vec![0x0b, 0x00, 0x01];
+    let mut expected = vec![0x0c, 0x00, 0x01];
     expected.extend_from_slice(&[0; 16]);
     expected.extend_from_slice(&[0x01, 0x01, 0x02]);
     assert_eq!(encode(&c), expected);
@@ -793,7 +793,7 @@ fn clock_and_report_layout() {
         payload: None,
         circuit_completed: None,
     };
-    let mut expected = vec![0x0b, 0x00, 0x01, b's', 0x01, 0x00];
+    let mut expected = vec![0x0c, 0x00, 0x01, b's', 0x01, 0x00];
     expected.extend_from_slice(&[0; 16]);
     // step mode, ticks, physics steps, unattributed, robots length, payload None, circuit None
     expected.extend_from_slice(&[0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00]);
@@ -854,12 +854,12 @@ fn wrong_version_is_refused() {
                     kind.name
                 );
             }
-            // Big-endian 11 is version 2816, not 11.
+            // Big-endian 12 is version 3072, not 12.
             let mut bytes = valid.clone();
             bytes[..2].copy_from_slice(&PROTOCOL_VERSION.to_be_bytes());
             assert_eq!(
                 decode_no_panic(&kind, &bytes, "a big-endian header"),
-                Err(DecodeError::WrongVersion { got: 2816 })
+                Err(DecodeError::WrongVersion { got: 3072 })
             );
             // A wrong version alone, with no body, is still a wrong version.
             assert_eq!(
@@ -1020,11 +1020,11 @@ fn a_message_decoded_as_another_type_is_refused() {
 #[test]
 fn huge_declared_lengths_do_not_allocate_or_panic() {
     // A Vec<f64> or String that claims u64::MAX / usize::MAX elements is refused quickly.
-    let mut cmd = vec![0x0b, 0x00, 0x00, 0x00, 0x00];
+    let mut cmd = vec![0x0c, 0x00, 0x00, 0x00, 0x00];
     cmd.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0xff, 0x01]);
     cmd.extend_from_slice(&[0; 16]);
     assert!(decode::<JointCommand>(&cmd).is_err());
-    let mut s = vec![0x0b, 0x00, 0x01];
+    let mut s = vec![0x0c, 0x00, 0x01];
     s.extend_from_slice(&[0xff, 0xff, 0xff, 0xff, 0x0f]);
     s.extend_from_slice(b"abc");
     assert_eq!(decode::<SimToAgent>(&s), Err(DecodeError::Truncated));
