@@ -62,11 +62,14 @@ impl View {
     pub fn new(mcap: Option<&Path>, live_port: Option<u16>) -> Result<Self> {
         let ctx = Context::new();
         let mcap = match mcap {
+            // A run into a folder used before replaces its recording.
             Some(p) => Some(
                 McapWriter::new()
                     .context(&ctx)
-                    .create_new_buffered_file(p)
-                    .with_context(|| format!("creating {}", p.display()))?,
+                    .create(BufWriter::new(
+                        File::create(p).with_context(|| format!("creating {}", p.display()))?,
+                    ))
+                    .with_context(|| format!("starting {}", p.display()))?,
             ),
             None => None,
         };
@@ -197,5 +200,23 @@ impl View {
             m.close().context("closing run.mcap")?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_into_a_used_folder_replaces_its_recording() {
+        let dir = crate::test_support::temp_dir("view-reuse");
+        let path = dir.join("run.mcap");
+        for _ in 0..2 {
+            let mut v = View::new(Some(&path), None).expect("a recording, also over an old one");
+            v.finish().unwrap();
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(mcap::Summary::read(&bytes).unwrap().is_some());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
