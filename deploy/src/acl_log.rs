@@ -175,6 +175,11 @@ impl<S: tracing::Subscriber> Layer<S> for RefusalLayer {
     fn on_event(&self, event: &tracing::Event<'_>, _ctx: Context<'_, S>) {
         let mut m = Message(String::new());
         event.record(&mut m);
+        // Most events are messages let through from the cache: no refusal, no subject.
+        if m.0.starts_with("Using cached result: ") && !m.0.contains(" is unauthorized to ") {
+            CACHING.with(|c| *c.borrow_mut() = None);
+            return;
+        }
         if let Some(key) = parse_caching(&m.0) {
             CACHING.with(|c| *c.borrow_mut() = Some(key.to_string()));
             return;

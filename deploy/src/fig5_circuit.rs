@@ -10,9 +10,7 @@ use crate::plots::{
     draw_legend, draw_line, panel_range, register_font, time_panel, COLORS, FIG5_ROWS, ZMP_TITLE,
 };
 use anyhow::{anyhow, Result};
-use pacc_protocol::circuit::{
-    back_past_the_rocks, past_the_stairs, CIRCUIT_LANE_B_Y_M, CIRCUIT_ROCKS_X_M,
-};
+use pacc_protocol::circuit::{back_past_the_rocks, on_lane_b, past_the_stairs, CIRCUIT_ROCKS_X_M};
 use pacc_protocol::messages::report::{GroundTruth, Telemetry};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
@@ -29,10 +27,6 @@ pub struct Phases {
     /// From the first robot entering the rock field until the last is back past it; None when
     /// no robot reached it.
     pub rocks: Option<(f64, f64)>,
-}
-
-fn on_lane_b(p: [f64; 3]) -> bool {
-    (p[1] - CIRCUIT_LANE_B_Y_M).abs() < 0.8
 }
 
 /// The phases from every robot's ground truth; None when a robot never got past the stairs.

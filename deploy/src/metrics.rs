@@ -3,7 +3,9 @@
 
 use crate::estimation::{EstimatorMetrics, Pair};
 use crate::pendulum::PendulumCheck;
-use pacc_protocol::messages::report::{AgentReport, PayloadStats, SimReport, Telemetry};
+use pacc_protocol::messages::report::{
+    AgentReport, GroundTruth, PayloadStats, SimReport, Telemetry,
+};
 use pacc_protocol::scenario::{Role, Scenario, StepMode};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -261,7 +263,7 @@ impl Metrics {
         &mut self,
         scenario: &Scenario,
         rows: &BTreeMap<u16, Vec<Telemetry>>,
-        truth: &BTreeMap<u16, Vec<pacc_protocol::messages::report::GroundTruth>>,
+        truth: &BTreeMap<u16, Vec<GroundTruth>>,
         hand: &[(f64, [f64; 4])],
     ) {
         let leader = scenario.robots.iter().find(|r| r.role == Role::Leader);

@@ -163,9 +163,14 @@ pub fn past_the_stairs(p: [f64; 3]) -> bool {
     p[0] > CIRCUIT_STAIRS_X_M + 3.0 * PALLET_DEPTH_M + 0.4 && p[1].abs() < 0.7
 }
 
+/// `p` is on lane B, the rock field's lane (within 0.8 m of its centre line).
+pub fn on_lane_b(p: [f64; 3]) -> bool {
+    (p[1] - CIRCUIT_LANE_B_Y_M).abs() < 0.8
+}
+
 /// Stage two of the circuit is done: `p` back on lane B, before the rock field's start.
 pub fn back_past_the_rocks(p: [f64; 3]) -> bool {
-    p[0] < CIRCUIT_ROCKS_X_M[0] - 0.2 && (p[1] - CIRCUIT_LANE_B_Y_M).abs() < 0.8
+    p[0] < CIRCUIT_ROCKS_X_M[0] - 0.2 && on_lane_b(p)
 }
 
 /// Progress of the leader along the paper's two-stage circuit: past the stairs on lane A,

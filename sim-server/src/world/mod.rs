@@ -187,12 +187,10 @@ impl World {
     pub fn sit_down(&mut self, idx: usize) {
         let r = &self.robots[idx];
         let (qpos, qvel) = (self.data.qpos(), self.data.qvel());
-        let tau: Vec<f64> = (0..r.leg_dof.len())
-            .map(|i| {
-                SIT_KP_NM_PER_RAD * (r.crouch_q[i] - qpos[r.leg_qpos[i]])
-                    - SIT_KD_NM_S_PER_RAD * qvel[r.leg_dof[i]]
-            })
-            .collect();
+        let tau: [f64; pacc_protocol::messages::N_LEG_JOINTS] = std::array::from_fn(|i| {
+            SIT_KP_NM_PER_RAD * (r.crouch_q[i] - qpos[r.leg_qpos[i]])
+                - SIT_KD_NM_S_PER_RAD * qvel[r.leg_dof[i]]
+        });
         self.set_torques(idx, &tau);
     }
 
