@@ -239,6 +239,7 @@ fn run_one(
             teleop: false,
             gamepad: None,
             foxglove: None,
+            foxglove_teleop: false,
             video: false,
             quiet,
         },

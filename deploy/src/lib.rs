@@ -11,6 +11,9 @@
 //! - [`analysis`]: force mean and dominant period (the pendulum check).
 //! - [`recorder`]: per-robot CSV time series (telemetry with the truth of its tick, ground
 //!   truth); [`truth_join`] pairs the telemetry with the truth as they arrive.
+//! - [`view`]: the run in Foxglove (`run.mcap`, the live WebSocket server); [`view_scene`]: the
+//!   scene's 3D entities and markers; [`view_teleop`]: the live server's Teleop panel drives the
+//!   leader, with [`twist`] reading its JSON Twists.
 //! - [`estimation`]: the agents' state estimates against the truth (errors, drift).
 //! - [`plots`]: PNG plots laid out like the paper's Fig. 5, and the estimate against the truth;
 //!   [`fig5_circuit`]: Fig. 5 of a circuit run, the stairs and the rocks in two columns.
@@ -52,5 +55,7 @@ pub mod sweep;
 #[cfg(test)]
 mod test_support;
 pub mod truth_join;
+pub mod twist;
 pub mod view;
 pub mod view_scene;
+pub mod view_teleop;

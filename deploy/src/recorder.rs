@@ -6,6 +6,7 @@
 
 use crate::truth_join::{Joined, TruthJoin};
 use crate::view::View;
+use crate::view_teleop::OperatorOut;
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, Telemetry};
 use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
 use std::collections::BTreeMap;
@@ -162,10 +163,15 @@ fn estimate_and_truth(t: &Telemetry, g: Option<&GroundTruth>) -> String {
 
 impl Recorder {
     /// A recorder writing into `dir`, and serving the run live on Foxglove's WebSocket on
-    /// loopback `live_port` if given (an error if that server cannot start).
-    pub fn new(dir: &Path, live_port: Option<u16>) -> anyhow::Result<Self> {
+    /// loopback `live_port` if given (an error if that server cannot start), whose clients'
+    /// Teleop panel drives `teleop` if given.
+    pub fn new(
+        dir: &Path,
+        live_port: Option<u16>,
+        teleop: Option<OperatorOut>,
+    ) -> anyhow::Result<Self> {
         let mcap = dir.join("run.mcap");
-        let view = match View::new(Some(&mcap), live_port) {
+        let view = match View::new(Some(&mcap), live_port, teleop) {
             Ok(v) => Some(v),
             Err(e) if live_port.is_some() => return Err(e),
             Err(e) => {

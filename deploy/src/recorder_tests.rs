@@ -71,7 +71,7 @@ pub(crate) fn telemetry(tick: u64) -> Telemetry {
 #[test]
 fn telemetry_rows_have_the_header_columns_with_the_feet_contacts_forces_targets_and_joints() {
     let dir = temp_dir("columns");
-    let mut rec = Recorder::new(&dir, None).unwrap();
+    let mut rec = Recorder::new(&dir, None, None).unwrap();
     rec.telemetry(&telemetry(100));
     // Without the walking controller there are no swing targets: empty cells.
     rec.telemetry(&Telemetry {
@@ -151,7 +151,7 @@ enum Arrival {
 /// rows, split into cells, and the recorder as it ended.
 fn record(name: &str, arrivals: &[Arrival]) -> (Vec<String>, Vec<Vec<String>>, Recorder) {
     let dir = temp_dir(name);
-    let mut rec = Recorder::new(&dir, None).unwrap();
+    let mut rec = Recorder::new(&dir, None, None).unwrap();
     for a in arrivals {
         match a {
             Arrival::Telemetry(tick) => rec.telemetry(&telemetry(*tick)),

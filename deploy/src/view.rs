@@ -1,11 +1,15 @@
 //! The run as Foxglove shows it, through the Foxglove SDK: the scene in 3D (every simulated
 //! body's transform, its geoms, each robot's arm force, ZMP and support polygon) and the
 //! recorded streams with typed schemas. Logged to `run.mcap` and, with `pacc run --foxglove`,
-//! served live on Foxglove's WebSocket; stamped with simulated time.
+//! served live on Foxglove's WebSocket; stamped with simulated time. With
+//! `--foxglove-teleop` the live server also takes the Teleop panel's commands
+//! ([`crate::view_teleop`]).
 
 use crate::view_scene::{body_entities, hook_position, robot_markers};
+use crate::view_teleop::{OperatorOut, TeleopBridge};
 use anyhow::{Context as _, Result};
 use foxglove::messages::{FrameTransform, FrameTransforms, Quaternion, SceneUpdate, Vector3};
+use foxglove::websocket::Capability;
 use foxglove::{Channel, Context, McapWriter, McapWriterHandle, WebSocketServer};
 use pacc_protocol::messages::report::{GroundTruth, PayloadTruth, Telemetry};
 use pacc_protocol::messages::scene::{BodyPoses, SceneModel};
@@ -44,6 +48,8 @@ pub struct View {
     ctx: Arc<Context>,
     mcap: Option<McapWriterHandle<BufWriter<File>>>,
     live: Option<foxglove::WebSocketServerHandle>,
+    /// The Teleop panel's bridge and where its commands go (with `--foxglove-teleop`).
+    teleop: Option<(Arc<TeleopBridge>, OperatorOut)>,
     tf: Channel<FrameTransforms>,
     scene: Channel<SceneUpdate>,
     payload: Channel<PayloadTruth>,
@@ -58,8 +64,13 @@ fn ns(t_s: f64) -> u64 {
 }
 
 impl View {
-    /// A view logging to `mcap` (if given) and serving live on loopback `live_port` (if given).
-    pub fn new(mcap: Option<&Path>, live_port: Option<u16>) -> Result<Self> {
+    /// A view logging to `mcap` (if given) and serving live on loopback `live_port` (if given);
+    /// with `teleop` (and a live server), clients may publish JSON and their Twists go to it.
+    pub fn new(
+        mcap: Option<&Path>,
+        live_port: Option<u16>,
+        teleop: Option<OperatorOut>,
+    ) -> Result<Self> {
         let ctx = Context::new();
         let mcap = match mcap {
             // A run into a folder used before replaces its recording.
@@ -73,15 +84,28 @@ impl View {
             ),
             None => None,
         };
+        let teleop = match (live_port, teleop) {
+            (Some(_), Some(out)) => Some((Arc::new(TeleopBridge::new(&out)), out)),
+            _ => None,
+        };
         let live = match live_port {
-            Some(port) => Some(
-                WebSocketServer::new()
+            Some(port) => {
+                let mut server = WebSocketServer::new()
                     .name("pacc")
                     .bind("127.0.0.1", port)
-                    .context(&ctx)
-                    .start_blocking()
-                    .with_context(|| format!("Foxglove WebSocket server on port {port}"))?,
-            ),
+                    .context(&ctx);
+                if let Some((bridge, _)) = &teleop {
+                    server = server
+                        .capabilities([Capability::ClientPublish])
+                        .supported_encodings(["json"])
+                        .listener(bridge.clone());
+                }
+                Some(
+                    server
+                        .start_blocking()
+                        .with_context(|| format!("Foxglove WebSocket server on port {port}"))?,
+                )
+            }
             None => None,
         };
         Ok(Self {
@@ -91,6 +115,7 @@ impl View {
             ctx,
             mcap,
             live,
+            teleop,
             robots: BTreeMap::new(),
             model: None,
             poses: None,
@@ -191,10 +216,22 @@ impl View {
         Ok(())
     }
 
-    /// Closes the MCAP file (its summary and index) and stops the live server.
+    /// Closes the MCAP file (its summary and index) and stops the live server (and the
+    /// Teleop panel's bridge, whose counts it logs).
     pub fn finish(&mut self) -> Result<()> {
         if let Some(live) = self.live.take() {
             let _ = live.stop();
+        }
+        if let Some((bridge, out)) = self.teleop.take() {
+            drop(out);
+            let c = bridge.counts();
+            tracing::info!(
+                forwarded = c.forwarded,
+                other_channels = c.other_channels,
+                malformed = c.malformed,
+                dropped = c.dropped,
+                "Foxglove teleop bridge stopped"
+            );
         }
         if let Some(m) = self.mcap.take() {
             m.close().context("closing run.mcap")?;
@@ -212,7 +249,8 @@ mod tests {
         let dir = crate::test_support::temp_dir("view-reuse");
         let path = dir.join("run.mcap");
         for _ in 0..2 {
-            let mut v = View::new(Some(&path), None).expect("a recording, also over an old one");
+            let mut v =
+                View::new(Some(&path), None, None).expect("a recording, also over an old one");
             v.finish().unwrap();
         }
         let bytes = std::fs::read(&path).unwrap();

@@ -381,6 +381,40 @@ fn acl_files_hold_one_policy_that_confines_each_agent_to_its_robot() {
         }
     }
     assert!(agents >= 3, "at least three agents (teams of three)");
+
+    // The recorder watches; the one key it may write is the operator's command (the launcher's
+    // Foxglove Teleop bridge), which the leader may subscribe to and receive.
+    let operator = "pacc/*/operator/cmd_vel";
+    let policy = |who: &str| -> Vec<&Value> {
+        let (rules, _) = usr
+            .policies
+            .iter()
+            .find(|(_, s)| s == &[who.to_string()])
+            .unwrap_or_else(|| panic!("no policy of {who}"));
+        rules.iter().map(|r| &usr.rules[r]).collect()
+    };
+    let allows = |rule: &Value, message: &str, flow: &str| {
+        strings(&rule["messages"]).iter().any(|m| m == message)
+            && strings(&rule["flows"]).iter().any(|f| f == flow)
+    };
+    let recorder_writes: Vec<String> = policy("recorder")
+        .into_iter()
+        .filter(|r| allows(r, "put", "ingress") || allows(r, "delete", "ingress"))
+        .flat_map(|r| strings(&r["key_exprs"]))
+        .collect();
+    assert_eq!(recorder_writes, [operator], "what the recorder may write");
+    for message in ["declare_subscriber", "put"] {
+        let flow = if message == "put" {
+            "egress"
+        } else {
+            "ingress"
+        };
+        assert!(
+            policy("leader").iter().any(|r| allows(r, message, flow)
+                && strings(&r["key_exprs"]).iter().any(|k| k == operator)),
+            "the leader's {message} ({flow}) of {operator}"
+        );
+    }
 }
 
 fn set(c: &mut zenoh::Config, key: &str, value: &str) {

@@ -1,7 +1,7 @@
 //! # pacc-leader
 //!
-//! The operator's side: turns a scenario script (velocity segments or waypoints) or terminal
-//! keys into velocity windows for the leader robot's agent (or the simulated human).
+//! The operator's side: turns a scenario script (velocity segments or waypoints), terminal
+//! keys, a gamepad or a remote operator's commands into velocity windows for the leader robot's agent (or the simulated human).
 //!
 //! ## Layout
 //! - [`script`]: the scripted plan as a function of the control tick (pure, deterministic).
@@ -10,7 +10,8 @@
 //!   closed loop keeps lockstep runs deterministic.
 //! - [`teleop`]: terminal keys → velocity command; [`terminal`]: the terminal in
 //!   key-at-a-time mode while the leader is teleoperated; [`gamepad`]: a gamepad's events →
-//!   velocity command, with a dead-man button.
+//!   velocity command, with a dead-man button; [`remote`]: a remote operator's command
+//!   (Foxglove's Teleop panel through the launcher) with a dead-man timeout.
 //! - [`plan`]: where the windows go (the route) and what they come from (script or feedback).
 //! - [`run`]: the leader's loop, on a [`run::Bus`] (publish windows, hear the clock, the
 //!   leader robot's pose and keys), tested without Zenoh.
@@ -20,6 +21,7 @@ pub mod feedback;
 pub mod follow;
 pub mod gamepad;
 pub mod plan;
+pub mod remote;
 pub mod run;
 pub mod script;
 pub mod teleop;

@@ -28,6 +28,10 @@ struct Cli {
     /// right stick turn, the left shoulder button held as dead-man.
     #[arg(long, value_name = "DEVICE")]
     gamepad: Option<PathBuf>,
+    /// Drive from a remote operator's commands on `pacc/<world>/operator/cmd_vel` (Foxglove's
+    /// Teleop panel through `pacc run --foxglove-teleop`); each holds for 1.5 s (dead-man).
+    #[arg(long, conflicts_with_all = ["teleop", "gamepad"])]
+    remote: bool,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -43,13 +47,20 @@ fn lead(cli: Cli) -> Result<()> {
     let keys = Keys::new(scenario.world_name(cli.world.as_deref())?);
     let route = Route::of(&scenario, &keys)?;
     let keys_teleop = cli.teleop || scenario.leader.input == LeaderInput::Teleop;
-    let teleop = keys_teleop || cli.gamepad.is_some();
+    let teleop = keys_teleop || cli.gamepad.is_some() || cli.remote;
     let session = cli.zenoh.open()?;
     // Keys act on press; the terminal is put back when this guard goes, however `lead` ends.
     let _terminal = keys_teleop
         .then(pacc_leader::terminal::KeyTerminal::stdin)
         .flatten();
-    let mut bus = ZenohBus::open(&session, &keys, &route, keys_teleop, cli.gamepad.as_deref())?;
+    let mut bus = ZenohBus::open(
+        &session,
+        &keys,
+        &route,
+        keys_teleop,
+        cli.gamepad.as_deref(),
+        cli.remote,
+    )?;
     tracing::info!(targets = ?route.targets, teleop, "leader up");
     pacc_leader::run::run(&scenario, &route, teleop, &mut bus, &shutdown)?;
     drop(bus);

@@ -30,6 +30,9 @@ pub enum Event {
     Keys(String),
     /// The gamepad's command (vx, vy, yaw rate) after one of its events.
     Pad([f64; 3]),
+    /// The remote operator's command (vx, vy, yaw rate, clamped), or zero from its dead-man
+    /// ([`crate::remote`]).
+    Remote([f64; 3]),
     /// A message that did not decode, or was not usable: key and reason.
     Bad(String, String),
 }
@@ -154,6 +157,11 @@ impl<'a> Leader<'a> {
                 tracing::info!(cmd = ?self.teleop_cmd, "teleop (gamepad)");
             }
             Event::Pad(_) => {}
+            Event::Remote(cmd) if cmd != self.teleop_cmd => {
+                self.teleop_cmd = cmd;
+                tracing::info!(cmd = ?self.teleop_cmd, "teleop (remote)");
+            }
+            Event::Remote(_) => {}
             Event::Pose(t, pose) => self.plan.on_pose(t, pose),
             Event::Bad(key, why) => self.bad.record(&key, &why),
         }

@@ -4,12 +4,9 @@
 //! `w` / `s`: forward speed up / down by 0.05 m/s; `a` / `d`: heading rate left / right by
 //! 0.1 rad/s; `q` / `e`: lateral speed left / right by 0.05 m/s; space or `x`: stop.
 
-/// Limits of the teleop command.
-pub const MAX_VX_M_S: f64 = 0.5;
-/// Limit of the lateral command.
-pub const MAX_VY_M_S: f64 = 0.2;
-/// Limit of the heading-rate command.
-pub const MAX_YAW_RATE_RAD_S: f64 = 0.6;
+/// Limits of the teleop command, shared with the remote operator's bridge (in `protocol`, so
+/// that the launcher clamps a Foxglove Teleop panel's command to the same values).
+pub use pacc_protocol::messages::leader::{MAX_VX_M_S, MAX_VY_M_S, MAX_YAW_RATE_RAD_S};
 
 /// Applies keys to the command (vx, vy, yaw rate).
 pub fn apply_keys(mut cmd: [f64; 3], keys: &str) -> [f64; 3] {

@@ -8,6 +8,7 @@
 //! | `pacc/<world>/robot/<id>/telemetry` | agent `id` → recorder | [`Telemetry`](crate::messages::report::Telemetry) |
 //! | `pacc/<world>/robot/<id>/report` | agent `id` → recorder | [`AgentReport`](crate::messages::report::AgentReport) |
 //! | `pacc/<world>/human/cmd_vel` | leader → sim | [`VelocityWindow`](crate::messages::leader::VelocityWindow) |
+//! | `pacc/<world>/operator/cmd_vel` | operator (the launcher's Foxglove Teleop bridge) → leader | [`OperatorCommand`](crate::messages::leader::OperatorCommand) |
 //! | `pacc/<world>/clock` | sim → leader, recorder | [`Clock`](crate::messages::clock::Clock) |
 //! | `pacc/<world>/diag/robot/<id>/ground_truth` | sim → recorder; the leader robot's → leader (waypoint loop, the operator's eyes) | [`GroundTruth`](crate::messages::report::GroundTruth) |
 //! | `pacc/<world>/diag/payload` | sim → recorder | [`PayloadTruth`](crate::messages::report::PayloadTruth) |
@@ -104,6 +105,13 @@ impl Keys {
     /// `pacc/<world>/human/cmd_vel`: velocity commands for the simulated human.
     pub fn human_cmd_vel(&self) -> String {
         format!("{}/human/cmd_vel", self.prefix())
+    }
+
+    /// `pacc/<world>/operator/cmd_vel`: a remote operator's velocity command for the leader
+    /// (Foxglove's Teleop panel through `pacc run --foxglove-teleop`; read by
+    /// `pacc-leader --remote`).
+    pub fn operator_cmd_vel(&self) -> String {
+        format!("{}/operator/cmd_vel", self.prefix())
     }
 
     /// `pacc/<world>/clock`: the sim-server's tick, for the leader and the recorder.
@@ -245,5 +253,13 @@ mod tests {
         );
         assert_eq!(k.alive_sim(), "pacc/w1/alive/sim");
         assert_eq!(k.clock(), "pacc/w1/clock");
+    }
+
+    #[test]
+    fn the_operator_key_is_no_robot_key() {
+        let k = keys();
+        assert_eq!(k.operator_cmd_vel(), "pacc/w1/operator/cmd_vel");
+        assert_eq!(k.parse_robot(&k.operator_cmd_vel()), None);
+        assert_ne!(k.operator_cmd_vel(), k.human_cmd_vel());
     }
 }

@@ -2,6 +2,7 @@
 //!
 //! 1. **Round trips.** Every message type that travels on a key (`SimToAgent::Sensors` with a
 //!    fully filled `SensorFrame`, `SimToAgent::Shutdown`, `JointCommand`, `VelocityWindow`,
+//!    `OperatorCommand`,
 //!    `Clock`, `Telemetry`, `AgentReport`, `GroundTruth`, `PayloadTruth`, `SimReport`) decodes to
 //!    exactly the value that was encoded, including extreme values (`u64::MAX`, robot 65535, −0.0,
 //!    subnormals) and NaN bit patterns.
@@ -29,7 +30,7 @@
 
 use pacc_protocol::messages::agent_to_sim::{CommandMode, JointCommand};
 use pacc_protocol::messages::clock::{Clock, RunState};
-use pacc_protocol::messages::leader::VelocityWindow;
+use pacc_protocol::messages::leader::{OperatorCommand, VelocityWindow};
 use pacc_protocol::messages::report::{
     AgentReport, FallPoint, GroundTruth, PayloadStats, PayloadTruth, RobotStats, SimReport,
     Telemetry,
@@ -103,6 +104,14 @@ fn velocity_window() -> VelocityWindow {
         vx_m_s: 0.2,
         vy_m_s: -0.05,
         yaw_rate_rad_s: 0.3,
+    }
+}
+
+fn operator_command() -> OperatorCommand {
+    OperatorCommand {
+        vx_m_s: 0.3,
+        vy_m_s: -0.05,
+        yaw_rate_rad_s: 0.1,
     }
 }
 
@@ -323,6 +332,11 @@ impl Received for VelocityWindow {
         let _ = self.validate();
     }
 }
+impl Received for OperatorCommand {
+    fn received(&self) {
+        let _ = self.validate().map(|()| self.clamped());
+    }
+}
 impl Received for SimToAgent {
     fn received(&self) {
         if let SimToAgent::Sensors(f) = self {
@@ -417,6 +431,7 @@ fn kinds() -> Vec<Kind> {
         kind("SimToAgent::Shutdown", &[shutdown()]),
         kind("JointCommand", &[torque_command(), damp_command()]),
         kind("VelocityWindow", &[velocity_window()]),
+        kind("OperatorCommand", &[operator_command()]),
         kind("Clock", &[clock()]),
         kind("Telemetry", &[telemetry()]),
         kind("AgentReport", &[agent_report()]),
@@ -583,6 +598,11 @@ fn velocity_window_round_trips() {
         vy_m_s: 0.0,
         yaw_rate_rad_s: -1.5,
     });
+}
+
+#[test]
+fn operator_command_round_trips() {
+    round_trip(&operator_command());
 }
 
 #[test]

@@ -7,7 +7,8 @@
 //! Checked: agent 1 may publish robot 1's command (delivered to the sim); agent 2 may not
 //! (dropped by the router) but may publish robot 2's; agent 2 does not receive robot 1's
 //! sensors although it subscribes to them; a token `alive/agent/3` declared by agent 2 is not
-//! seen; a wrong password opens no session.
+//! seen; the recorder's operator command (the Foxglove Teleop bridge) reaches the leader, an
+//! agent's forgery of it does not; a wrong password opens no session.
 //!
 //! "Not delivered" is shown without sleeping: every denied message is followed, on the same
 //! session and priority, by an allowed one, and Zenoh delivers one session's messages through
@@ -279,6 +280,37 @@ fn check_policy(keys: &Keys, client: &dyn Fn(&str) -> zenoh::Session) {
         put_until_seen(&sim, Via::Publisher, &r1_truth, "pose-1", &poses, &mut seen),
         "robot 1's ground truth on {r1_truth} did not reach the leader: {seen:?}"
     );
+
+    // 1d. the recorder (the launcher's Foxglove Teleop bridge) puts the operator's command,
+    //     which reaches the leader (`pacc-leader --remote`); an agent's forgery of it is
+    //     dropped (the recorder, reading everything, would have seen it before agent 1's
+    //     report marker).
+    let operator = keys.operator_cmd_vel();
+    let (_ops, ops) = subscribe(&leader, &operator);
+    let mut seen = Vec::new();
+    assert!(
+        put_until_seen(
+            &recorder,
+            Via::Publisher,
+            &operator,
+            "teleop-0.3",
+            &ops,
+            &mut seen
+        ),
+        "the recorder's operator command on {operator} did not reach the leader: {seen:?}"
+    );
+    let (subs, watched) = subscribe_all(&recorder, &[&operator, &r1_report]);
+    let seen = denied_then_marker(
+        &agent1,
+        (&operator, "forged-by-agent-1"),
+        &r1_report,
+        &watched,
+    );
+    assert!(
+        seen.iter().all(|(k, _)| k != &operator),
+        "agent 1's put on the operator key was delivered: {seen:?}"
+    );
+    drop(subs);
 
     // 2. agent 2 -> robot 1's command: dropped; agent 2 -> robot 2's command: delivered.
     let r2_cmd = keys.robot(r2, RobotChannel::Command);

@@ -23,6 +23,7 @@ pub mod supervisor;
 
 use crate::metrics::Metrics;
 use crate::recorder::Recorder;
+use crate::view_teleop::OperatorOut;
 use anyhow::{Context, Result};
 use pacc_protocol::keys::Keys;
 use pacc_protocol::scenario::Scenario;
@@ -63,6 +64,11 @@ pub struct RunArgs {
     /// 8765 when the port is left out).
     #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
     pub foxglove: Option<u16>,
+    /// Let Foxglove's Teleop panel drive the leader: the live server takes JSON
+    /// `geometry_msgs/Twist` messages from its clients (topic of your choice, e.g. /cmd_vel)
+    /// and the leader follows them, each for 1.5 s (dead-man). Needs --foxglove.
+    #[arg(long, requires = "foxglove", conflicts_with_all = ["teleop", "gamepad"])]
+    pub foxglove_teleop: bool,
     /// No progress bar (runs side by side in `pacc sweep --jobs`).
     #[arg(skip)]
     pub quiet: bool,
@@ -143,9 +149,17 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
 
     let (session, child_net) = open_network(args)?;
     let (_subscriptions, mut inbox) = reports::subscribe(&session, &keys)?;
-    let recorder = Recorder::new(&args.out, args.foxglove)?;
+    // The Teleop panel's commands go out on the launcher's own session.
+    let operator = args
+        .foxglove_teleop
+        .then(|| OperatorOut::on_zenoh(&session, keys.operator_cmd_vel()))
+        .transpose()?;
+    let recorder = Recorder::new(&args.out, args.foxglove, operator)?;
     if let Some(port) = recorder.live_port() {
         tracing::info!("Foxglove: open a connection to ws://127.0.0.1:{port}");
+        if args.foxglove_teleop {
+            tracing::info!("Foxglove: a Teleop panel publishing geometry_msgs/Twist drives the leader (1.5 s dead-man)");
+        }
     }
 
     let snapshots_json = std::path::absolute(args.out.join("snapshots.json"))?;
@@ -160,6 +174,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         duration_s: args.launch.duration_s,
         teleop: args.teleop,
         gamepad: args.gamepad.as_deref(),
+        remote: args.foxglove_teleop,
     }
     .children(&bins);
     let mut procs = child::spawn_all(&specs, &args.out)?;

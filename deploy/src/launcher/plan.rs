@@ -80,6 +80,9 @@ pub struct ChildPlan<'a> {
     pub teleop: bool,
     /// The gamepad that drives the leader, if one does.
     pub gamepad: Option<&'a Path>,
+    /// Whether a remote operator drives the leader (`pacc-leader --remote`: Foxglove's Teleop
+    /// panel through the launcher's bridge).
+    pub remote: bool,
 }
 
 impl ChildPlan<'_> {
@@ -106,6 +109,9 @@ impl ChildPlan<'_> {
         };
         if let Some(pad) = self.gamepad {
             leader_extra.extend(["--gamepad".into(), pad.display().to_string()]);
+        }
+        if self.remote {
+            leader_extra.push("--remote".into());
         }
         out.push(self.child("leader", &bins.leader, &leader_extra, self.teleop));
         out
@@ -207,6 +213,7 @@ mod tests {
             duration_s,
             teleop,
             gamepad: None,
+            remote: false,
         }
     }
 
@@ -263,6 +270,25 @@ mod tests {
         assert!(kids[..kids.len() - 1]
             .iter()
             .all(|c| flag(&c.args, "--gamepad").is_none()));
+    }
+
+    #[test]
+    fn a_remote_operator_goes_to_the_leader_only() {
+        let net = ZenohArgs::default();
+        let mut p = plan(&net, false, None);
+        p.remote = true;
+        let kids = p.children(&bins());
+        let leader = kids.last().unwrap();
+        assert!(leader.args.contains(&"--remote".into()), "{leader:?}");
+        assert!(
+            !leader.inherit_stdin,
+            "the remote operator is not this terminal"
+        );
+        assert!(kids[..kids.len() - 1]
+            .iter()
+            .all(|c| !c.args.contains(&"--remote".into())));
+        let kids = plan(&net, false, None).children(&bins());
+        assert!(!kids.last().unwrap().args.contains(&"--remote".into()));
     }
 
     #[test]
