@@ -2,7 +2,8 @@
 //! touch-down searches downwards for the ground (blind stepping) for at most `search_max_s`.
 //!
 //! The gait time is the time since the gait started: the gait lifts the next leg on schedule
-//! even while a foot is still searching.
+//! even while a foot is still searching. A robot asked to stand still holds its gait time at
+//! the next instant all four feet are down (the clock is paused) until it is asked to walk.
 
 use crate::gait::{Gait, LegPhase};
 
@@ -20,6 +21,8 @@ pub struct GaitClock {
     late_since: [Option<f64>; 4],
     /// The last tick's real time and gait time.
     last: Option<(f64, f64)>,
+    /// Paused: the gait time stands still, every foot on the ground.
+    paused: bool,
 }
 
 impl GaitClock {
@@ -32,6 +35,7 @@ impl GaitClock {
             search_max_s,
             late_since: [None; 4],
             last: None,
+            paused: false,
         }
     }
 
@@ -47,14 +51,23 @@ impl GaitClock {
 
     /// Advances the clock to real time `t` (idempotent for the same `t`) and returns the gait
     /// time. `searching[leg]`: the leg's foot has not been on the ground since its lift-off and
-    /// is not in contact now (always false without blind stepping).
-    pub fn advance(&mut self, t: f64, searching: [bool; 4]) -> f64 {
+    /// is not in contact now (always false without blind stepping). `hold`: stand still — the
+    /// clock pauses once every foot is down by the schedule and none is late, and runs on as
+    /// soon as `hold` is false.
+    pub fn advance(&mut self, t: f64, searching: [bool; 4], hold: bool) -> f64 {
         if let Some((tl, tg)) = self.last {
             if tl == t {
                 return tg;
             }
         }
-        let t0 = *self.t0.get_or_insert(t + self.start_s);
+        let mut t0 = *self.t0.get_or_insert(t + self.start_s);
+        if self.paused {
+            match (hold, self.last) {
+                (true, Some((tl, _))) => t0 += t - tl,
+                _ => self.paused = false,
+            }
+            self.t0 = Some(t0);
+        }
         let tg = t - t0;
         for (leg, searching) in searching.into_iter().enumerate() {
             match self.gait.leg_phase(leg, tg) {
@@ -67,8 +80,15 @@ impl GaitClock {
                 _ => {}
             }
         }
+        let all_down = (0..4).all(|l| self.gait.in_stance(l, tg) && self.late_since[l].is_none());
+        self.paused = hold && (self.paused || all_down);
         self.last = Some((t, tg));
         tg
+    }
+
+    /// Whether the gait is paused (the robot stands still on four feet).
+    pub fn paused(&self) -> bool {
+        self.paused
     }
 
     /// The gait time of the last tick (before the first: minus the start delay).
@@ -88,8 +108,12 @@ impl GaitClock {
     }
 
     /// Contact flags δ of the `n` MPC stages of length `dt` from real time `t`, each sampled
-    /// at the middle of its stage. A late foot carries nothing until its search ends.
+    /// at the middle of its stage. A late foot carries nothing until its search ends; a paused
+    /// gait stands on four feet.
     pub fn contact_plan(&self, t: f64, dt: f64, n: usize) -> Vec<[bool; 4]> {
+        if self.paused {
+            return vec![[true; 4]; n];
+        }
         let late = self.late(t);
         (0..n)
             .map(|k| {
@@ -130,7 +154,7 @@ mod tests {
             let t = k as f64 * TICK;
             // RL lifts at 0.2 s (searching from then on) and is taken as standing once its
             // search ends; the other feet are on the ground whenever the schedule says stance.
-            let tg = c.advance(t, [false, false, !rl_down && t >= 0.2, false]);
+            let tg = c.advance(t, [false, false, !rl_down && t >= 0.2, false], false);
             if c.time() > 0.6 && c.late(t)[2].is_none() && c.gait().in_stance(2, tg) {
                 rl_down = true;
             }
@@ -160,7 +184,7 @@ mod tests {
     #[test]
     fn without_a_late_foot_the_plan_samples_the_schedule_at_stage_middles() {
         let mut c = GaitClock::new(Gait::crawl(), 0.0, 0.5);
-        c.advance(0.0, [false; 4]);
+        c.advance(0.0, [false; 4], false);
         let plan = c.contact_plan(0.0, 0.04, 15);
         assert_eq!(plan.len(), 15);
         assert!(plan[0].iter().all(|s| *s));
@@ -168,5 +192,37 @@ mod tests {
         assert!(plan[4][2] && !plan[5][2] && !plan[14][2]);
         assert!(plan.iter().all(|s| s[0] && s[1] && s[3]));
         assert!((c.touch_down_in(2) - 0.6).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_held_gait_pauses_with_every_foot_down_and_runs_on_when_released() {
+        let mut c = GaitClock::new(Gait::crawl(), 0.0, 0.5);
+        let mut k = 0;
+        let mut step = |c: &mut GaitClock, hold: bool| {
+            let t = k as f64 * TICK;
+            k += 1;
+            (t, c.advance(t, [false; 4], hold))
+        };
+        // Walk to 0.3 s gait time (RL in swing), then hold: RL lands first.
+        while step(&mut c, false).1 < 0.3 {}
+        let mut paused_at = None;
+        for _ in 0..1000 {
+            let (_, tg) = step(&mut c, true);
+            if c.paused() && paused_at.is_none() {
+                paused_at = Some(tg);
+            }
+        }
+        let tg = paused_at.expect("paused");
+        // The next four-foot phase after RL's and FL's swings: gait time 1.0 s.
+        assert!((tg - 1.0).abs() < 2.0 * TICK, "paused at {tg}");
+        assert!((c.time() - tg).abs() < 1e-9, "the gait time stood still");
+        assert!((0..4).all(|l| matches!(c.phase(l), LegPhase::Stance { .. })));
+        assert!(c
+            .contact_plan(0.0, 0.04, 15)
+            .iter()
+            .all(|s| s.iter().all(|x| *x)));
+        // Released: the gait runs on from where it stood.
+        let (_, tg2) = step(&mut c, false);
+        assert!(!c.paused() && (tg2 - tg - TICK).abs() < 1e-9, "{tg2}");
     }
 }

@@ -2,8 +2,44 @@
 //! θ, the third arm link's angle to gravity, and its heading rate from ψ, joint 1's angle, each
 //! in three zones (neutral, first level, second level), smoothed by a second-order low-pass
 //! filter because the zone output is discontinuous.
+//!
+//! The zones read the angles averaged over a window: the payload swings on the arms, as a
+//! pendulum along the bar (θ, 0.8 s) and about the vertical (ψ, near the crawl's 2 s cycle
+//! that excites it), up to ±0.4 rad once the team stands, and that swing is neither a distance
+//! nor a heading to correct. Read raw, it flickers the command at the neutral zones' edges and
+//! keeps a stopped follower stepping and turning.
 
 use pacc_protocol::scenario::GuidanceSpec;
+use std::collections::VecDeque;
+
+/// θ is averaged over this window (s): the payload's pendulum period and more.
+pub const THETA_WINDOW_S: f64 = 1.0;
+/// ψ over this one (s): the crawl's cycle.
+pub const PSI_WINDOW_S: f64 = 2.0;
+
+/// The mean of a signal over the last `window` seconds.
+#[derive(Debug, Clone, Default)]
+struct WindowMean {
+    samples: VecDeque<(f64, f64)>,
+    sum: f64,
+}
+
+impl WindowMean {
+    /// Adds the sample of time `t`; returns the mean over `(t − window, t]`.
+    fn push(&mut self, t: f64, x: f64, window: f64) -> f64 {
+        self.samples.push_back((t, x));
+        self.sum += x;
+        while self
+            .samples
+            .front()
+            .is_some_and(|(t0, _)| *t0 <= t - window)
+        {
+            let (_, old) = self.samples.pop_front().expect("front exists");
+            self.sum -= old;
+        }
+        self.sum / self.samples.len() as f64
+    }
+}
 
 /// Zone output: 0 inside ±l₁, ±v₁ between l₁ and l₂, ±v₂ beyond.
 pub fn zone(x: f64, limits: [f64; 2], levels: [f64; 2]) -> f64 {
@@ -49,6 +85,9 @@ pub struct Guidance {
     vx: LowPass2,
     yaw_rate: LowPass2,
     last_t: Option<f64>,
+    /// θ over the last [`THETA_WINDOW_S`], ψ over the last [`PSI_WINDOW_S`].
+    theta_mean: WindowMean,
+    psi_mean: WindowMean,
 }
 
 impl Guidance {
@@ -63,13 +102,18 @@ impl Guidance {
             vx: LowPass2::default(),
             yaw_rate: LowPass2::default(),
             last_t: None,
+            theta_mean: WindowMean::default(),
+            psi_mean: WindowMean::default(),
         }
     }
 
-    /// The velocity command (vx, 0, ψ̇) at time `t` from the arm angles θ and ψ.
+    /// The velocity command (vx, 0, ψ̇) at time `t` from the arm angles θ and ψ (one call per
+    /// control tick).
     pub fn command(&mut self, t: f64, theta: f64, psi: f64) -> [f64; 3] {
         let dt = self.last_t.map_or(0.0, |l| (t - l).max(0.0));
         self.last_t = Some(t);
+        let theta = self.theta_mean.push(t, theta, THETA_WINDOW_S);
+        let psi = self.psi_mean.push(t, psi, PSI_WINDOW_S);
         let s = &self.spec;
         let th = [s.theta_deg[0].to_radians(), s.theta_deg[1].to_radians()];
         let ps = [s.psi_deg[0].to_radians(), s.psi_deg[1].to_radians()];
@@ -97,6 +141,33 @@ mod tests {
         assert_eq!(zone(d(12.0), l, v), 0.1);
         assert_eq!(zone(d(-12.0), l, v), -0.1);
         assert_eq!(zone(d(30.0), l, v), 0.2);
+    }
+
+    #[test]
+    fn a_payload_swinging_about_the_neutral_zone_asks_for_nothing() {
+        // θ swinging ±0.4 rad at the pendulum's 0.8 s about 3°: past both edges of the ±10°
+        // neutral zone in every swing, but centred in it.
+        let mut g = Guidance::new(GuidanceSpec::default(), false);
+        let mut max = 0.0f64;
+        for k in 0..5000 {
+            let t = k as f64 * 0.002;
+            let theta = 3f64.to_radians() + 0.4 * (std::f64::consts::TAU * t / 0.8).sin();
+            let out = g.command(t, theta, 0.0);
+            if t > 5.0 {
+                max = max.max(out[0].abs());
+            }
+        }
+        // Only the filter's tail of the first second (the window not yet full) is left.
+        assert!(max < 1e-3, "command {max}");
+        // The same swing about 30° (the first level's far side): it walks.
+        let mut g = Guidance::new(GuidanceSpec::default(), false);
+        let mut out = [0.0; 3];
+        for k in 0..5000 {
+            let t = k as f64 * 0.002;
+            let theta = 30f64.to_radians() + 0.4 * (std::f64::consts::TAU * t / 0.8).sin();
+            out = g.command(t, theta, 0.0);
+        }
+        assert!(out[0] > 0.15, "{out:?}");
     }
 
     #[test]

@@ -2,8 +2,9 @@
 //!
 //! The stop is the moment the team's leader stops for good: the last time a robot leader's
 //! command (its telemetry's `cmd_vel`) was not zero, or the simulated human's hand last moved.
-//! A robot is at rest once its speed over one second (the displacement across a 1 s window,
-//! which the crawl's sway does not blur) stays below [`REST_SPEED_M_S`] to the end of the run.
+//! A robot is at rest once its speed stays below [`REST_SPEED_M_S`] to the end of the run; its
+//! speed at t is its displacement from t − 1 s to t + 1 s over those 2 s (one crawl cycle, so
+//! the crawl's sway does not blur it; centred, so that it does not lag).
 //! Its drift is how far it moves over [`DRIFT_WINDOW_S`] from [`SETTLE_S`] after the stop (or
 //! to the end of the run, if that comes first; the window is reported).
 
@@ -13,7 +14,7 @@ use std::collections::BTreeMap;
 
 /// At rest below this speed, m/s…
 pub const REST_SPEED_M_S: f64 = 0.05;
-/// …taken over this window, s: the crawl's gait cycle.
+/// …taken over this window centred on each instant, s: the crawl's gait cycle.
 pub const SPEED_WINDOW_S: f64 = 2.0;
 /// The drift is measured from this long after the stop, s.
 pub const SETTLE_S: f64 = 3.0;
@@ -80,18 +81,20 @@ pub fn robot_after(truth: &[GroundTruth], stop: f64) -> Option<(RobotAfterStop, 
     if end < stop + SETTLE_S {
         return None;
     }
-    // Speed over the window ending at each sample after the stop.
+    // Speed over the window centred on each sample after the stop (as long as the run covers
+    // the window).
+    let half = SPEED_WINDOW_S / 2.0;
     let speeds: Vec<(f64, f64)> = truth
         .iter()
-        .filter(|g| g.sim_time_s >= stop + SPEED_WINDOW_S)
+        .filter(|g| g.sim_time_s >= stop + half && g.sim_time_s <= end - half)
         .filter_map(|g| {
-            let p0 = at(truth, g.sim_time_s - SPEED_WINDOW_S)?;
-            let d = dist([g.base_pos_m[0], g.base_pos_m[1]], p0);
-            Some((g.sim_time_s, d / SPEED_WINDOW_S))
+            let p0 = at(truth, g.sim_time_s - half)?;
+            let p1 = at(truth, g.sim_time_s + half)?;
+            Some((g.sim_time_s, dist(p1, p0) / SPEED_WINDOW_S))
         })
         .collect();
     let rest_after_s = match speeds.iter().rposition(|(_, v)| *v >= REST_SPEED_M_S) {
-        None => speeds.first().map(|_| SPEED_WINDOW_S),
+        None => speeds.first().map(|_| half),
         Some(i) => speeds.get(i + 1).map(|(t, _)| t - stop),
     };
     let max_speed_after_settle_m_s = speeds
@@ -170,11 +173,11 @@ mod tests {
     fn a_robot_that_stops_is_at_rest_soon_and_one_that_creeps_drifts() {
         let (still, window) = robot_after(&run(0.0), 10.0).unwrap();
         assert!((window - 30.0).abs() < 1e-9);
-        // At rest once the last 2 s moved it less than 10 cm.
+        // At rest once the 2 s around it move it less than 10 cm: as it slows, 1 s after the stop.
         let rest = still.rest_after_s.unwrap();
-        assert!((2.0..3.0).contains(&rest), "{rest}");
-        // From 3 s after the stop, the 2 s window still reaches back into the last 2.5 cm.
-        assert!(still.drift_m < 1e-9 && still.max_speed_after_settle_m_s < 0.02);
+        assert!((0.95..1.2).contains(&rest), "{rest}");
+        // From 3 s after the stop, the window centred there reaches back into the last 0.6 cm.
+        assert!(still.drift_m < 1e-9 && still.max_speed_after_settle_m_s < 0.01);
         let (creeping, _) = robot_after(&run(0.04), 10.0).unwrap();
         assert!(
             (creeping.drift_m - 1.2).abs() < 1e-6,

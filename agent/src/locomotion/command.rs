@@ -1,10 +1,12 @@
 //! Command shaping: the operator's or the guidance's velocity command, rate-limited, and the
-//! reference pose the MPC tracks, integrated from it and kept near the robot.
+//! reference pose the MPC tracks, integrated from it and kept near the robot; and how long the
+//! command has been zero (a robot told to stop stands still once it has been for a while).
 
 use crate::estimator::Estimate;
 use crate::geometry::rot_z;
 use nalgebra::{Vector2, Vector3};
 use pacc_protocol::controller::WalkSettings;
+use std::collections::VecDeque;
 
 /// The shaped command and the reference pose, with the times they were last advanced.
 #[derive(Debug, Clone, Default)]
@@ -13,7 +15,20 @@ pub(super) struct CommandShaper {
     cmd: ([f64; 3], Option<f64>),
     /// Reference pose (x, y, yaw) integrated from the command, and its time.
     ref_pose: Option<(Vector3<f64>, f64)>,
+    /// The asked commands of the last [`STILL_WINDOW_S`] and their sum.
+    recent: (VecDeque<(f64, [f64; 3])>, [f64; 3]),
 }
+
+/// A robot stands still while its asked command, averaged over this window (s), is zero: the
+/// average rides out the follower guidance's flicker at its dead zone's edges as the payload
+/// swings.
+const STILL_WINDOW_S: f64 = 1.0;
+/// A walking robot's command below these (m/s, rad/s) is zero: slower than any walk asks for.
+const ZERO_SPEED_M_S: f64 = 0.02;
+const ZERO_YAW_RATE_RAD_S: f64 = 0.05;
+/// A robot standing still walks on once its averaged command is this many times the zero
+/// thresholds: the payload's swing after a stop does not start it stepping again.
+const WALK_ON_FACTOR: f64 = 2.0;
 
 impl CommandShaper {
     /// Rate-limits the operator's or the guidance's command (acceleration limits).
@@ -27,6 +42,31 @@ impl CommandShaper {
         }
         self.cmd = (c, Some(t));
         c
+    }
+
+    /// A robot standing still: the shaped command is zero (walking on starts from rest).
+    pub(super) fn hold_still(&mut self, t: f64) -> [f64; 3] {
+        self.cmd = ([0.0; 3], Some(t));
+        [0.0; 3]
+    }
+
+    /// Records the asked command of time `t` (once per `t`); returns whether its average over
+    /// the last [`STILL_WINDOW_S`] is zero, by [`ZERO_SPEED_M_S`] and [`ZERO_YAW_RATE_RAD_S`]
+    /// (times [`WALK_ON_FACTOR`] for a robot `standing` still).
+    pub(super) fn record(&mut self, t: f64, target: [f64; 3], standing: bool) -> bool {
+        let (q, sum) = &mut self.recent;
+        if q.back().is_none_or(|(tl, _)| *tl < t) {
+            q.push_back((t, target));
+            (0..3).for_each(|i| sum[i] += target[i]);
+        }
+        while q.front().is_some_and(|(t0, _)| *t0 <= t - STILL_WINDOW_S) {
+            let (_, old) = q.pop_front().expect("front exists");
+            (0..3).for_each(|i| sum[i] -= old[i]);
+        }
+        let n = q.len().max(1) as f64 / if standing { WALK_ON_FACTOR } else { 1.0 };
+        sum[0].abs() / n < ZERO_SPEED_M_S
+            && sum[1].abs() / n < ZERO_SPEED_M_S
+            && sum[2].abs() / n < ZERO_YAW_RATE_RAD_S
     }
 
     /// Advances the reference pose to `t` with the command, clamped near the robot.

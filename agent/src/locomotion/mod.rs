@@ -169,12 +169,27 @@ impl Locomotion {
         }
     }
 
-    /// Advances the gait clock to `t` (once per tick) and returns the gait time.
-    fn advance_clock(&mut self, est: &Estimate, t: f64) -> f64 {
+    /// Advances the gait clock to `t` (once per tick) with the asked command `target`, and
+    /// returns the shaped command and the gait time. A robot asked for nothing stands still:
+    /// the gait pauses with every foot down and the command is zero, so that neither its steps
+    /// nor its sway move it or swing the payload; it walks on when asked to.
+    fn advance(&mut self, est: &Estimate, t: f64, target: [f64; 3]) -> ([f64; 3], f64) {
+        let hold = self.command.record(t, target, self.clock.paused());
         let blind_steps = self.settings.touchdown.searches();
         let searching =
             std::array::from_fn(|leg| blind_steps && !self.touch.touched[leg] && !est.contact[leg]);
-        self.clock.advance(t, searching)
+        let tg = self.clock.advance(t, searching, hold);
+        let cmd = if self.clock.paused() {
+            self.command.hold_still(t)
+        } else {
+            self.command.smooth(&self.settings, t, target)
+        };
+        (cmd, tg)
+    }
+
+    /// Whether the robot stands still (its gait paused, every foot down).
+    pub fn standing_still(&self) -> bool {
+        self.clock.paused()
     }
 
     fn gait(&self) -> &Gait {
@@ -341,8 +356,7 @@ impl Locomotion {
         cmd: [f64; 3],
         arm: Option<&ArmWrench>,
     ) -> ([f64; 12], WalkDiag) {
-        let cmd = self.command.smooth(&self.settings, t, cmd);
-        self.advance_clock(est, t);
+        let (cmd, _) = self.advance(est, t, cmd);
         let phases: [LegPhase; 4] = std::array::from_fn(|l| self.clock.phase(l));
         let late = self.clock.late(t);
         // Stance by the schedule: a late foot is due down.

@@ -20,9 +20,8 @@ impl Locomotion {
         cmd: [f64; 3],
         arm: Option<&ArmWrench>,
     ) -> MpcInput {
-        let cmd = self.command.smooth(&self.settings, t, cmd);
+        let (cmd, tg) = self.advance(est, t, cmd);
         let (pose, _) = self.command.reference_pose(&self.settings, est, t, cmd);
-        let tg = self.advance_clock(est, t);
         let s = &self.settings.mpc;
         let (n, dt) = (s.horizon, s.dt_s);
         // A late foot carries nothing until it finds the ground (at the latest when its search

@@ -141,3 +141,50 @@ fn polygon_margin_is_positive_inside_and_negative_outside() {
         None
     );
 }
+
+/// Asked for nothing, a robot stands still on four feet (its gait paused, its command zero)
+/// once the averaged command is zero; asked to walk, it steps again; a command flickering about
+/// zero does not start it.
+#[test]
+fn a_robot_asked_for_nothing_stands_still_and_walks_on_when_asked() {
+    let robot = RobotDescription::aliengo();
+    let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
+    let mut loco = Locomotion::new(model.clone(), WalkSettings::default(), MpcKind::Pacc);
+    let est = standing_estimate(&robot, &model, 0.0);
+    let tick = 0.002;
+    let mut run = |loco: &mut Locomotion, from: f64, until: f64, cmd: &dyn Fn(f64) -> [f64; 3]| {
+        let (mut stepped, mut t) = (false, from);
+        while t < until {
+            let (_, diag) = loco.torques(&est, t, cmd(t), None);
+            stepped |= !diag.stance.iter().all(|s| *s);
+            t += tick;
+        }
+        stepped
+    };
+    // Walking at 0.1 m/s, it steps.
+    assert!(run(&mut loco, 0.0, 4.0, &|_| [0.1, 0.0, 0.0]));
+    assert!(!loco.standing_still());
+    // Stopped: within the averaging window and the wait for four feet down, it stands.
+    run(&mut loco, 4.0, 6.5, &|_| [0.0; 3]);
+    assert!(loco.standing_still());
+    // A command flickering ±0.03 m/s about zero (a payload swinging at the guidance's dead
+    // zone) does not start it…
+    let flicker = |t: f64| {
+        [
+            0.03 * (std::f64::consts::TAU * t / 0.8).sin().signum(),
+            0.0,
+            0.0,
+        ]
+    };
+    assert!(!run(&mut loco, 6.5, 12.0, &flicker));
+    assert!(loco.standing_still());
+    // …the operator's smallest key step does, within a second.
+    run(&mut loco, 12.0, 13.0, &|_| [0.05, 0.0, 0.0]);
+    assert!(!loco.standing_still());
+    // Standing, its command to the MPC is zero.
+    let mut still = Locomotion::new(model, WalkSettings::default(), MpcKind::Pacc);
+    run(&mut still, 0.0, 3.0, &|_| [0.0; 3]);
+    assert!(still.standing_still());
+    let input = still.mpc_input(&est, 3.0, [0.01, 0.0, 0.0], None);
+    assert!(input.contacts.iter().all(|c| c.iter().all(|s| *s)));
+}
