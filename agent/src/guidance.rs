@@ -3,11 +3,12 @@
 //! in three zones (neutral, first level, second level), smoothed by a second-order low-pass
 //! filter because the zone output is discontinuous.
 //!
-//! The zones read the angles averaged over a window: the payload swings on the arms, as a
-//! pendulum along the bar (θ, 0.8 s) and about the vertical (ψ, near the crawl's 2 s cycle
-//! that excites it), up to ±0.4 rad once the team stands, and that swing is neither a distance
-//! nor a heading to correct. Read raw, it flickers the command at the neutral zones' edges and
-//! keeps a stopped follower stepping and turning.
+//! A zone's output is zero while its angle's mean over a window is neutral: the payload swings
+//! on the arms, as a pendulum along the bar (θ, 0.8 s) and about the vertical (ψ, near the
+//! crawl's 2 s cycle that excites it), up to ±0.4 rad once the team stands, and a swing about a
+//! neutral mean is neither a distance nor a heading to correct. Read raw, it flickers the
+//! command at the neutral zones' edges and keeps a stopped follower stepping and turning.
+//! Outside the neutral zone the zones read the raw angles, as the paper's.
 
 use pacc_protocol::scenario::GuidanceSpec;
 use std::collections::VecDeque;
@@ -85,7 +86,7 @@ pub struct Guidance {
     vx: LowPass2,
     yaw_rate: LowPass2,
     last_t: Option<f64>,
-    /// θ over the last [`THETA_WINDOW_S`], ψ over the last [`PSI_WINDOW_S`].
+    /// The means of θ over the last [`THETA_WINDOW_S`] and of ψ over the last [`PSI_WINDOW_S`].
     theta_mean: WindowMean,
     psi_mean: WindowMean,
 }
@@ -112,13 +113,24 @@ impl Guidance {
     pub fn command(&mut self, t: f64, theta: f64, psi: f64) -> [f64; 3] {
         let dt = self.last_t.map_or(0.0, |l| (t - l).max(0.0));
         self.last_t = Some(t);
-        let theta = self.theta_mean.push(t, theta, THETA_WINDOW_S);
-        let psi = self.psi_mean.push(t, psi, PSI_WINDOW_S);
+        let theta_mean = self.theta_mean.push(t, theta, THETA_WINDOW_S);
+        let psi_mean = self.psi_mean.push(t, psi, PSI_WINDOW_S);
         let s = &self.spec;
         let th = [s.theta_deg[0].to_radians(), s.theta_deg[1].to_radians()];
         let ps = [s.psi_deg[0].to_radians(), s.psi_deg[1].to_radians()];
-        let v = zone(theta - self.theta_shift_rad, th, s.velocity_m_s);
-        let w = zone(psi, ps, s.yaw_rate_rad_s);
+        let shift = self.theta_shift_rad;
+        // Each zone as the paper's, on the raw angle, unless the angle's mean is neutral.
+        let neutral = |mean: f64, limits: [f64; 2]| mean.abs() < limits[0];
+        let v = if neutral(theta_mean - shift, th) {
+            0.0
+        } else {
+            zone(theta - shift, th, s.velocity_m_s)
+        };
+        let w = if neutral(psi_mean, ps) {
+            0.0
+        } else {
+            zone(psi, ps, s.yaw_rate_rad_s)
+        };
         let omega = std::f64::consts::TAU * s.filter_hz;
         [
             self.vx.step(v, omega, dt),
@@ -167,7 +179,7 @@ mod tests {
             let theta = 30f64.to_radians() + 0.4 * (std::f64::consts::TAU * t / 0.8).sin();
             out = g.command(t, theta, 0.0);
         }
-        assert!(out[0] > 0.15, "{out:?}");
+        assert!(out[0] > 0.1, "{out:?}");
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! speed at t is its displacement from t − 1 s to t + 1 s over those 2 s (one crawl cycle, so
 //! the crawl's sway does not blur it; centred, so that it does not lag).
 //! Its drift is how far it moves over [`DRIFT_WINDOW_S`] from [`SETTLE_S`] after the stop (or
-//! to the end of the run, if that comes first; the window is reported).
+//! to the end of the run, if that comes first; the window is reported), between its mean
+//! positions over the same 2 s windows, so that a step's sway at the start is not drift.
 
 use pacc_protocol::messages::report::{GroundTruth, Telemetry};
 use serde::{Deserialize, Serialize};
@@ -32,7 +33,7 @@ pub struct RobotAfterStop {
     pub rest_after_s: Option<f64>,
     /// Largest speed (over `SPEED_WINDOW_S`) from `SETTLE_S` after the stop to the end, m/s.
     pub max_speed_after_settle_m_s: f64,
-    /// Horizontal displacement over the drift window, m.
+    /// Horizontal displacement over the drift window (of the 2 s mean positions at its ends), m.
     pub drift_m: f64,
 }
 
@@ -71,6 +72,18 @@ fn at(truth: &[GroundTruth], t: f64) -> Option<[f64; 2]> {
     truth.get(i).map(|g| [g.base_pos_m[0], g.base_pos_m[1]])
 }
 
+/// Mean position over the samples from `t − half` to `t + half`.
+fn mean_at(truth: &[GroundTruth], t: f64, half: f64) -> Option<[f64; 2]> {
+    let i = truth.partition_point(|g| g.sim_time_s < t - half - 1e-9);
+    let j = truth.partition_point(|g| g.sim_time_s <= t + half + 1e-9);
+    let w = truth.get(i..j).filter(|w| !w.is_empty())?;
+    let n = w.len() as f64;
+    let sum = w.iter().fold([0.0; 2], |s, g| {
+        [s[0] + g.base_pos_m[0], s[1] + g.base_pos_m[1]]
+    });
+    Some([sum[0] / n, sum[1] / n])
+}
+
 fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
@@ -104,7 +117,7 @@ pub fn robot_after(truth: &[GroundTruth], stop: f64) -> Option<(RobotAfterStop, 
         .fold(0.0, f64::max);
     let from = stop + SETTLE_S;
     let to = (from + DRIFT_WINDOW_S).min(end);
-    let drift_m = dist(at(truth, to)?, at(truth, from)?);
+    let drift_m = dist(mean_at(truth, to, half)?, mean_at(truth, from, half)?);
     Some((
         RobotAfterStop {
             rest_after_s,
@@ -191,6 +204,26 @@ mod tests {
         let (fast, _) = robot_after(&run(0.06), 10.0).unwrap();
         assert_eq!(fast.rest_after_s, None);
         assert!((fast.max_speed_after_settle_m_s - 0.06).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_sway_at_the_start_of_the_drift_window_is_not_drift() {
+        // At rest from the stop but swaying ±3 cm at 0.5 Hz until 14 s: the sway's instant
+        // value at 13 s is 3 cm off the mean, the mean does not move.
+        let samples: Vec<(f64, f64)> = (0..=5000)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                let sway = if t < 14.0 {
+                    0.03 * (std::f64::consts::PI * (t - 12.5)).sin()
+                } else {
+                    0.0
+                };
+                (t, 1.0 + sway)
+            })
+            .collect();
+        let (r, _) = robot_after(&truth(&samples), 10.0).unwrap();
+        assert!(r.drift_m < 0.005, "{}", r.drift_m);
+        assert!((at(&truth(&samples), 13.0).unwrap()[0] - 1.03).abs() < 1e-6);
     }
 
     #[test]

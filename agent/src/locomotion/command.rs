@@ -17,6 +17,8 @@ pub(super) struct CommandShaper {
     ref_pose: Option<(Vector3<f64>, f64)>,
     /// The asked commands of the last [`STILL_WINDOW_S`] and their sum.
     recent: (VecDeque<(f64, [f64; 3])>, [f64; 3]),
+    /// Whether the robot has been asked to walk yet: until then it steps in place.
+    asked: bool,
 }
 
 /// A robot stands still while its asked command, averaged over this window (s), is zero: the
@@ -50,9 +52,10 @@ impl CommandShaper {
         [0.0; 3]
     }
 
-    /// Records the asked command of time `t` (once per `t`); returns whether its average over
-    /// the last [`STILL_WINDOW_S`] is zero, by [`ZERO_SPEED_M_S`] and [`ZERO_YAW_RATE_RAD_S`]
-    /// (times [`WALK_ON_FACTOR`] for a robot `standing` still).
+    /// Records the asked command of time `t` (once per `t`); returns whether the robot is to
+    /// stand still: it has been asked to walk before, and the command's average over the last
+    /// [`STILL_WINDOW_S`] is zero, by [`ZERO_SPEED_M_S`] and [`ZERO_YAW_RATE_RAD_S`] (times
+    /// [`WALK_ON_FACTOR`] for a robot `standing` still).
     pub(super) fn record(&mut self, t: f64, target: [f64; 3], standing: bool) -> bool {
         let (q, sum) = &mut self.recent;
         if q.back().is_none_or(|(tl, _)| *tl < t) {
@@ -64,9 +67,11 @@ impl CommandShaper {
             (0..3).for_each(|i| sum[i] -= old[i]);
         }
         let n = q.len().max(1) as f64 / if standing { WALK_ON_FACTOR } else { 1.0 };
-        sum[0].abs() / n < ZERO_SPEED_M_S
+        let zero = sum[0].abs() / n < ZERO_SPEED_M_S
             && sum[1].abs() / n < ZERO_SPEED_M_S
-            && sum[2].abs() / n < ZERO_YAW_RATE_RAD_S
+            && sum[2].abs() / n < ZERO_YAW_RATE_RAD_S;
+        self.asked |= !zero;
+        self.asked && zero
     }
 
     /// Advances the reference pose to `t` with the command, clamped near the robot.

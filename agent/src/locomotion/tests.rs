@@ -142,17 +142,17 @@ fn polygon_margin_is_positive_inside_and_negative_outside() {
     );
 }
 
-/// Asked for nothing, a robot stands still on four feet (its gait paused, its command zero)
-/// once the averaged command is zero; asked to walk, it steps again; a command flickering about
-/// zero does not start it.
+/// A robot stopped after walking stands still on four feet (its gait paused, its command
+/// zero) once its averaged command is zero; asked to walk, it steps again; a command
+/// flickering about zero does not start it. Before its first command it steps in place.
 #[test]
-fn a_robot_asked_for_nothing_stands_still_and_walks_on_when_asked() {
+fn a_robot_stopped_stands_still_and_walks_on_when_asked() {
     let robot = RobotDescription::aliengo();
     let model = BodyModel::new(&robot, &ArmDescription::pacc(), ArmMount::Back);
-    let mut loco = Locomotion::new(model.clone(), WalkSettings::default(), MpcKind::Pacc);
     let est = standing_estimate(&robot, &model, 0.0);
+    let mut loco = Locomotion::new(model, WalkSettings::default(), MpcKind::Pacc);
     let tick = 0.002;
-    let mut run = |loco: &mut Locomotion, from: f64, until: f64, cmd: &dyn Fn(f64) -> [f64; 3]| {
+    let run = |loco: &mut Locomotion, from: f64, until: f64, cmd: &dyn Fn(f64) -> [f64; 3]| {
         let (mut stepped, mut t) = (false, from);
         while t < until {
             let (_, diag) = loco.torques(&est, t, cmd(t), None);
@@ -161,12 +161,17 @@ fn a_robot_asked_for_nothing_stands_still_and_walks_on_when_asked() {
         }
         stepped
     };
-    // Walking at 0.1 m/s, it steps.
-    assert!(run(&mut loco, 0.0, 4.0, &|_| [0.1, 0.0, 0.0]));
+    // Before its first command it steps in place, as the gait starts.
+    assert!(run(&mut loco, 0.0, 3.0, &|_| [0.0; 3]));
     assert!(!loco.standing_still());
-    // Stopped: within the averaging window and the wait for four feet down, it stands.
-    run(&mut loco, 4.0, 6.5, &|_| [0.0; 3]);
+    // Walking at 0.1 m/s, it steps.
+    assert!(run(&mut loco, 3.0, 6.0, &|_| [0.1, 0.0, 0.0]));
+    // Stopped: within the averaging window and the wait for four feet down, it stands…
+    run(&mut loco, 6.0, 8.5, &|_| [0.0; 3]);
     assert!(loco.standing_still());
+    // …and plans on four feet, whatever small command it is asked for.
+    let input = loco.mpc_input(&est, 8.5, [0.01, 0.0, 0.0], None);
+    assert!(input.contacts.iter().all(|c| c.iter().all(|s| *s)));
     // A command flickering ±0.03 m/s about zero (a payload swinging at the guidance's dead
     // zone) does not start it…
     let flicker = |t: f64| {
@@ -176,15 +181,9 @@ fn a_robot_asked_for_nothing_stands_still_and_walks_on_when_asked() {
             0.0,
         ]
     };
-    assert!(!run(&mut loco, 6.5, 12.0, &flicker));
+    assert!(!run(&mut loco, 8.5, 14.0, &flicker));
     assert!(loco.standing_still());
     // …the operator's smallest key step does, within a second.
-    run(&mut loco, 12.0, 13.0, &|_| [0.05, 0.0, 0.0]);
+    run(&mut loco, 14.0, 15.0, &|_| [0.05, 0.0, 0.0]);
     assert!(!loco.standing_still());
-    // Standing, its command to the MPC is zero.
-    let mut still = Locomotion::new(model, WalkSettings::default(), MpcKind::Pacc);
-    run(&mut still, 0.0, 3.0, &|_| [0.0; 3]);
-    assert!(still.standing_still());
-    let input = still.mpc_input(&est, 3.0, [0.01, 0.0, 0.0], None);
-    assert!(input.contacts.iter().all(|c| c.iter().all(|s| *s)));
 }
