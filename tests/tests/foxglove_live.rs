@@ -4,21 +4,14 @@
 
 use foxglove::messages::FrameTransforms;
 use foxglove::Decode;
+mod common;
+
 use futures_util::{SinkExt, StreamExt};
-use pacc_tests::{bin, out_dir, workspace, Proc};
+use pacc_tests::{bin, free_port, out_dir, workspace, Proc};
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
-use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::Message;
-
-/// A loopback port nobody listens on now.
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_foxglove_client_sees_the_run_live() {
@@ -42,25 +35,7 @@ async fn a_foxglove_client_sees_the_run_live() {
     .collect();
     let mut run = Proc::spawn("pacc", &bin("pacc"), &args, None, &out).expect("pacc run");
 
-    let url = format!("ws://127.0.0.1:{port}");
-    let mut request = url.clone().into_client_request().unwrap();
-    request
-        .headers_mut()
-        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let mut ws = loop {
-        match tokio_tungstenite::connect_async(request.clone()).await {
-            Ok((ws, _)) => break ws,
-            Err(e) if Instant::now() < deadline && run.running() => {
-                let _ = e;
-                tokio::time::sleep(Duration::from_millis(100)).await;
-            }
-            Err(e) => panic!(
-                "no Foxglove server on {url}: {e}; log {}",
-                run.log.display()
-            ),
-        }
-    };
+    let mut ws = common::connect(port, &mut run).await;
 
     let mut server_info = None;
     let mut channels = BTreeMap::<String, (u64, String)>::new();

@@ -13,11 +13,12 @@
 //! `cargo build --release --workspace --bins && cargo test --release -p pacc-tests --test
 //! foxglove_teleop`
 
+mod common;
+
 use futures_util::{SinkExt, StreamExt};
 use pacc_tests::{bin, free_port, log, num, out_dir, read_csv, robots, workspace, Proc};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};
-use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::Message;
 
 /// How long the client holds the panel's button (wall clock). The lockstep walk ran 1.3–2
@@ -58,21 +59,7 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
     .collect();
     let mut run = Proc::spawn("pacc", &bin("pacc"), &args, None, &out).expect("pacc run");
 
-    let url = format!("ws://127.0.0.1:{port}");
-    let mut request = url.clone().into_client_request().unwrap();
-    request
-        .headers_mut()
-        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let mut ws = loop {
-        match tokio_tungstenite::connect_async(request.clone()).await {
-            Ok((ws, _)) => break ws,
-            Err(_) if Instant::now() < deadline && run.running() => {
-                tokio::time::sleep(Duration::from_millis(100)).await;
-            }
-            Err(e) => panic!("no Foxglove server on {url}: {e}; log {}", run.log_text()),
-        }
-    };
+    let mut ws = common::connect(port, &mut run).await;
 
     // The server's info, then robot 0's telemetry channel: the run is stepping.
     let mut server_info = None;
