@@ -6,8 +6,9 @@
 //!
 //! Proved: the server offers `clientPublish` with JSON; the robot walks on the panel's command
 //! instead of the scenario's script (its telemetry's command is 0.3 m/s, never the script's
-//! 0.2); the leader's dead-man drops the command to zero 1.5 s (wall clock) after the last
-//! message, and the run ends with the robot commanded to stand; a malformed Twist and a
+//! 0.2); the leader's dead-man drops the command to zero after the last message, with no stop
+//! message (its 1.5 s hold is unit-tested in `leader/src/remote.rs`), and the run ends with the
+//! robot commanded to stand; a malformed Twist and a
 //! message on a channel of another schema are counted by the bridge, not used.
 //!
 //! `cargo build --release --workspace --bins && cargo test --release -p pacc-tests --test
@@ -132,11 +133,9 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
     };
+    // How long it held is the dead-man's unit tests' (leader/src/remote.rs, on injected time);
+    // here, on the wall clock, it is only reported.
     println!("{sent} Twists sent; the leader's dead-man fell {timed_out:?} after the last");
-    assert!(
-        timed_out >= Duration::from_millis(1200) && timed_out <= Duration::from_millis(3000),
-        "the dead-man fell {timed_out:?} after the last command (1.5 s expected)"
-    );
     // Keep the connection open (no unadvertise, no close) until the run ends: only the
     // silence stopped the robot.
     let end = Instant::now() + Duration::from_secs(120);
