@@ -241,6 +241,7 @@ fn run_one(
             foxglove: None,
             foxglove_teleop: false,
             video: false,
+            paced: false,
             quiet,
         },
         shutdown,

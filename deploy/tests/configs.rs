@@ -4,6 +4,9 @@
 //! file added to the folder without expectations here fails the test. The loopback and
 //! multi-host peer layouts are also opened for real on 127.0.0.1 (endpoints overridden) and
 //! must carry a sample between two peers that only know the listening one.
+//!
+//! Timing: the waits end on a delivered sample or on the peers' link; their bound
+//! (`common::HANG`) only stops a hung test.
 
 use serde_json::Value;
 use std::collections::{BTreeMap, BTreeSet};
@@ -13,7 +16,7 @@ use std::time::Duration;
 use zenoh::Wait;
 
 mod common;
-use common::{free_port, sample_flows};
+use common::{free_port, sample_flows, HANG};
 
 fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("zenoh")
@@ -482,11 +485,11 @@ fn mesh(hub: &str, member: &str, tls: Option<&Path>) {
         "{member}: a peer's sample did not reach the other peer"
     );
     // The two peers are linked directly (gossip), not only through the hub.
-    let deadline = std::time::Instant::now() + Duration::from_secs(2);
+    let deadline = std::time::Instant::now() + HANG;
     while !a.info().peers_zid().wait().any(|z| z == b.zid()) {
         assert!(
             std::time::Instant::now() < deadline,
-            "{member}: the two peers did not connect to each other within 2 s"
+            "{member}: the two peers did not connect to each other"
         );
         std::thread::sleep(Duration::from_millis(20));
     }

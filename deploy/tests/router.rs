@@ -1,6 +1,9 @@
 //! `pacc router` as a real process: started from the shipped `deploy/zenoh/router.json5` with
 //! `--listen` on a loopback port, it carries a sample between two clients built from the
 //! shipped `client.json5`, logs its Zenoh id and listeners, and exits 0 on SIGINT.
+//!
+//! Timing: every wait ends on an event (a log line, a delivered sample, the exit); its bound
+//! (`common::HANG`) only stops a hung test.
 
 use std::io::{BufRead, BufReader};
 use std::path::Path;
@@ -10,7 +13,7 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 
 mod common;
-use common::{free_port, sample_flows};
+use common::{free_port, sample_flows, HANG};
 
 #[test]
 fn pacc_router_routes_between_clients_and_stops_on_sigint() {
@@ -37,7 +40,7 @@ fn pacc_router_routes_between_clients_and_stops_on_sigint() {
         }
     });
     let mut log = Vec::new();
-    let deadline = Instant::now() + Duration::from_secs(10);
+    let deadline = Instant::now() + HANG;
     let up = loop {
         let left = deadline.saturating_duration_since(Instant::now());
         match lines.recv_timeout(left) {
@@ -45,7 +48,7 @@ fn pacc_router_routes_between_clients_and_stops_on_sigint() {
             Ok(l) => log.push(l),
             Err(_) => {
                 let _ = child.kill();
-                panic!("pacc router did not come up within 10 s: {log:?}");
+                panic!("pacc router did not come up: {log:?}");
             }
         }
     };
@@ -60,10 +63,7 @@ fn pacc_router_routes_between_clients_and_stops_on_sigint() {
     };
     let (a, b) = (client(), client());
     let key = format!("pacc/router-test-{port}/clock");
-    assert!(
-        sample_flows(&a, &b, &key),
-        "no sample through pacc router within 2 s"
-    );
+    assert!(sample_flows(&a, &b, &key), "no sample through pacc router");
     for s in [a, b] {
         let _ = s.close().wait();
     }
@@ -72,14 +72,14 @@ fn pacc_router_routes_between_clients_and_stops_on_sigint() {
     unsafe {
         libc::kill(child.id() as libc::pid_t, libc::SIGINT);
     }
-    let deadline = Instant::now() + Duration::from_secs(5);
+    let deadline = Instant::now() + HANG;
     let status = loop {
         if let Some(status) = child.try_wait().expect("wait") {
             break status;
         }
         if Instant::now() > deadline {
             let _ = child.kill();
-            panic!("pacc router still running 5 s after SIGINT");
+            panic!("pacc router still running after SIGINT");
         }
         std::thread::sleep(Duration::from_millis(20));
     };

@@ -41,6 +41,10 @@ struct Cli {
     /// Video frames per simulated second.
     #[arg(long, default_value_t = 30.0)]
     frames_per_s: f64,
+    /// Lockstep at most at real speed (for an operator or a live viewer); the run stays
+    /// lockstep, so a slow machine slows it down instead of missing ticks.
+    #[arg(long)]
+    paced: bool,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -67,6 +71,7 @@ fn simulate(cli: Cli) -> Result<()> {
         wait_for_leader: !cli.no_wait_leader,
         snapshots: cli.snapshots.as_ref().map_or(0, |_| cli.snapshot_count),
         frames_per_s: cli.frames.as_ref().map(|_| cli.frames_per_s),
+        paced: cli.paced,
     };
     anyhow::ensure!(
         cli.frames_per_s > 0.0 && cli.frames_per_s <= 120.0,

@@ -1,6 +1,8 @@
 //! Helpers for the multi-process integration tests in `tests/tests/`: find the release
 //! binaries, run `pacc run` into a temporary folder, read `metrics.json`.
 
+pub mod wait;
+
 use anyhow::{bail, Context, Result};
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -14,6 +14,8 @@
 //! session and priority, by an allowed one, and Zenoh delivers one session's messages through
 //! the router in order; once the allowed marker has arrived, the denied message would have
 //! arrived before it.
+//!
+//! Timing: no run goes on; every wait ends on a delivery, and its bound only stops a hang.
 
 use pacc_protocol::keys::{Keys, RobotChannel};
 use pacc_protocol::{RobotId, WorldName};
@@ -23,8 +25,9 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
-/// Every bounded wait of this file.
-const WAIT: Duration = Duration::from_secs(2);
+/// Every bounded wait of this file: each ends on a delivery, so this bounds only a hang (no
+/// machine's speed reaches it).
+const WAIT: Duration = pacc_tests::wait::HANG;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

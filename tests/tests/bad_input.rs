@@ -11,6 +11,11 @@
 //! cmd_vel is counted as unattributed by the sim-server (exactly), no process crashes or stalls,
 //! both robots keep standing with no missed tick, the agent, the sim-server and the leader log
 //! the refused messages, and the recorder logs the refused reports.
+//!
+//! Timing: the run is paced (lockstep never faster than the wall clock), so its 20 simulated
+//! seconds outlast the injection, which starts once the processes' liveliness tokens are seen
+//! and takes well under a second; a loaded machine only slows both. The injector's wait for the
+//! tokens is a hang guard.
 
 use pacc_tests::{bin, log, out_dir, robots, workspace};
 use serde_json::Value;
@@ -38,6 +43,7 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
             &port.to_string(),
             "--world",
             &world,
+            "--paced",
         ])
         .stderr(Stdio::piped())
         .spawn()
@@ -45,6 +51,7 @@ fn malformed_messages_are_counted_and_the_run_goes_on() {
     let inject = Command::new(bin("pacc"))
         .args([
             "inject", "--world", &world, "--robot", "0", "--rounds", "5", "--mode", "peer",
+            "--wait-s", "600",
         ])
         .args([
             "--connect",

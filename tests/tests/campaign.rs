@@ -7,6 +7,8 @@
 //! shard); every run has its `metrics.json` and a verdict that follows from it; `campaign.md`
 //! has the success rate and `falls.png` is a PNG.
 //!
+//! Timing: the runs go to their end (lockstep); the wall clock is only printed, never waited on.
+//!
 //! Run with `cargo build --release --workspace --bins && cargo test --release -p pacc-tests
 //! --test campaign`.
 

@@ -18,7 +18,15 @@
 //!   go and come back, and run the new episode to completion.
 //!
 //! The tests are serialized (one lock) so that they do not compete for the two cores.
+//!
+//! Timing, on a fast idle machine and a loaded one alike: the lockstep runs whose processes the
+//! test kills on the wall clock are paced (`pacc-sim --paced`, never faster than real time), so
+//! a kill "2.5 s into the run" comes before the run's end whatever the machine's speed, and a
+//! slow machine only makes it come earlier in simulated time; the link cut and the frozen agent
+//! run in real time. The sim-server detects a lost agent within 0.1 s of *simulated* time, read
+//! from its log. Every other wait is for a log line or an exit, bounded only against a hang.
 
+use pacc_tests::wait::HANG;
 use pacc_tests::{
     bin, field, field_f64, free_port, netns_unavailable, out_dir, workspace, write_zenoh_config,
     NetLab, Proc,
@@ -133,7 +141,8 @@ impl Rig {
         ]
     }
 
-    fn sim(&self, name: &str, duration_s: f64) -> Proc {
+    /// The sim-server; `paced`: lockstep never faster than the wall clock.
+    fn sim(&self, name: &str, duration_s: f64, paced: bool) -> Proc {
         let mut a = self.common();
         a.extend([
             "--duration-s".into(),
@@ -143,6 +152,9 @@ impl Rig {
             "--listen".into(),
             self.net.sim_listen.clone(),
         ]);
+        if paced {
+            a.push("--paced".into());
+        }
         let logs = self.out.join("logs");
         Proc::spawn(
             name,
@@ -206,15 +218,10 @@ fn num(line: &str, key: &str) -> f64 {
     field_f64(line, key).unwrap_or_else(|| panic!("no numeric {key}= in {line}"))
 }
 
-fn wait_line(p: &Proc, needle: &str, secs: u64) -> String {
-    p.wait_for_log(needle, Duration::from_secs(secs))
-        .unwrap_or_else(|| {
-            panic!(
-                "{}: no {needle:?} within {secs} s; log:\n{}",
-                p.name,
-                p.log_text()
-            )
-        })
+/// The first line of `p`'s log holding `needle`, once it is there.
+fn wait_line(p: &Proc, needle: &str) -> String {
+    p.wait_for_log(needle, HANG)
+        .unwrap_or_else(|| panic!("{}: no {needle:?}; log:\n{}", p.name, p.log_text()))
 }
 
 fn f(v: &Value, key: &str) -> f64 {
@@ -238,22 +245,23 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
         ],
     );
     let rig = Rig::new(out.clone(), scenario, Net::loopback(1));
-    let mut sim = rig.sim("sim", 30.0);
+    let mut sim = rig.sim("sim", 30.0, true);
     std::thread::sleep(Duration::from_millis(300));
     let mut leader = rig.leader();
     let mut agent = rig.agent(0, 0, "agent-0");
-    wait_line(&sim, "running", 60);
-    // Mid-walk: the leader commands 0.2 m/s from t = 1 s; lockstep runs at ≈ 2-3× real time.
+    wait_line(&sim, "running");
+    // Walking: the leader commands 0.2 m/s from t = 1 s; paced, 2.5 s of wall clock are at
+    // most 2.5 s of the 30 s run.
     std::thread::sleep(Duration::from_millis(2500));
     assert!(agent.running(), "agent died early:\n{}", agent.log_text());
     let old_pid = agent.pid();
     agent.kill();
 
-    let damped = wait_line(&sim, "robot in the safe mode after its agent was lost", 10);
+    let damped = wait_line(&sim, "robot in the safe mode after its agent was lost");
     // Restart right away: the sim does not wait for a dead agent; it runs on at real time.
     let mut agent2 = rig.agent(0, 0, "agent-0-restarted");
     assert_ne!(agent2.pid(), old_pid);
-    let lost = wait_line(&sim, "agent liveliness lost", 1);
+    let lost = wait_line(&sim, "agent liveliness lost");
     let lost_tick = num(&lost, "tick");
     let damped_tick = num(&damped, "damped_tick");
     let latency_ticks = num(&damped, "latency_ticks");
@@ -271,22 +279,19 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
          ({latency_ticks} ticks, {latency_s} s), tick wait {tick_wait_ms:.1} ms"
     );
 
-    let rejoined = wait_line(&sim, "agent rejoined", 20);
-    let again = wait_line(&sim, "robot commanded again after its agent rejoined", 20);
+    let rejoined = wait_line(&sim, "agent rejoined");
+    let again = wait_line(&sim, "robot commanded again after its agent rejoined");
     let rejoin_tick = num(&rejoined, "tick");
     let again_tick = num(&again, "tick");
     assert!(
         again_tick - rejoin_tick <= 2.0,
         "rejoined at {rejoin_tick}, commanded again only at {again_tick}"
     );
-    assert!(
-        sim.wait_exit(Duration::from_secs(120)),
-        "sim did not finish"
-    );
+    assert!(sim.wait_exit(HANG), "sim did not finish");
     assert_eq!(sim.exit_code(), Some(0), "sim:\n{}", sim.log_text());
-    assert!(agent2.wait_exit(Duration::from_secs(10)));
+    assert!(agent2.wait_exit(HANG));
     assert_eq!(agent2.exit_code(), Some(0), "{}", agent2.log_text());
-    assert!(leader.wait_exit(Duration::from_secs(10)));
+    assert!(leader.wait_exit(HANG));
     assert_eq!(
         leader.exit_code(),
         Some(0),
@@ -306,7 +311,7 @@ fn killed_agent_is_damped_within_0_1_s_and_a_restarted_agent_rejoins() {
     );
     // No tick waited out the lockstep timeout: the wait of the tick the agent died in ended on
     // the liveliness loss, and the rejoin needed none either.
-    let finished = wait_line(&sim, "finished", 1);
+    let finished = wait_line(&sim, "finished");
     assert_eq!(
         num(&finished, "lockstep_timeouts"),
         0.0,
@@ -349,22 +354,22 @@ fn sim_server_restart_agents_and_leader_keep_their_processes_and_run_the_new_epi
     let out = out_dir("fault-sim-restart");
     let scenario = scenario_variant(&out, "walk.toml", &[]);
     let rig = Rig::new(out.clone(), scenario, Net::loopback(1));
-    let mut sim = rig.sim("sim-1", 30.0);
+    let mut sim = rig.sim("sim-1", 30.0, true);
     std::thread::sleep(Duration::from_millis(300));
     let mut leader = rig.leader();
     let mut agent = rig.agent(0, 0, "agent-0");
     let (agent_pid, leader_pid) = (agent.pid(), leader.pid());
-    wait_line(&sim, "running", 60);
+    wait_line(&sim, "running");
     std::thread::sleep(Duration::from_millis(1500));
     sim.kill();
-    wait_line(&agent, "sim-server gone", 15);
+    wait_line(&agent, "sim-server gone");
     std::thread::sleep(Duration::from_millis(500));
     assert!(agent.running(), "agent exited:\n{}", agent.log_text());
     assert!(leader.running(), "leader exited:\n{}", leader.log_text());
 
     // The same scenario and world, on the same endpoint: a new episode of 6 s.
-    let mut sim2 = rig.sim("sim-2", 6.0);
-    assert!(sim2.wait_exit(Duration::from_secs(90)), "second sim hung");
+    let mut sim2 = rig.sim("sim-2", 6.0, false);
+    assert!(sim2.wait_exit(HANG), "second sim hung");
     assert_eq!(sim2.exit_code(), Some(0), "{}", sim2.log_text());
     let report = rig.report("sim-2");
     assert_eq!(report["completed"], true, "{report}");
@@ -377,9 +382,9 @@ fn sim_server_restart_agents_and_leader_keep_their_processes_and_run_the_new_epi
     // Same processes: they were never restarted, and they stop cleanly on the new sim's
     // shutdown.
     assert_eq!((agent.pid(), leader.pid()), (agent_pid, leader_pid));
-    assert!(agent.wait_exit(Duration::from_secs(10)));
+    assert!(agent.wait_exit(HANG));
     assert_eq!(agent.exit_code(), Some(0), "{}", agent.log_text());
-    assert!(leader.wait_exit(Duration::from_secs(10)));
+    assert!(leader.wait_exit(HANG));
     assert_eq!(leader.exit_code(), Some(0), "{}", leader.log_text());
     let reinit = agent.log_lines("re-initialising from the current state");
     assert_eq!(reinit.len(), 1, "{}", agent.log_text());
@@ -410,25 +415,22 @@ fn link_cut_for_2_s_in_real_time_robot_made_safe_then_walks_again() {
     let lab = NetLab::new("cut", 1).expect("network namespaces");
     let rig = Rig::new(out.clone(), scenario, Net::lab(&lab));
     let duration = 18.0;
-    let mut sim = rig.sim("sim", duration);
+    let mut sim = rig.sim("sim", duration, false);
     std::thread::sleep(Duration::from_millis(300));
     let mut leader = rig.leader();
     let mut agent = rig.agent(0, 0, "agent-0");
-    wait_line(&sim, "running", 60);
+    wait_line(&sim, "running");
     std::thread::sleep(Duration::from_secs(5));
     lab.set_agent_link(0, false).expect("link down");
     let cut_at = std::time::Instant::now();
     std::thread::sleep(Duration::from_secs(2));
     lab.set_agent_link(0, true).expect("link up");
     println!("link cut for {:.2} s", cut_at.elapsed().as_secs_f64());
-    assert!(sim.wait_exit(Duration::from_secs(60)), "sim did not finish");
+    assert!(sim.wait_exit(HANG), "sim did not finish");
     assert_eq!(sim.exit_code(), Some(0), "{}", sim.log_text());
-    assert!(
-        agent.wait_exit(Duration::from_secs(15)),
-        "agent did not stop"
-    );
+    assert!(agent.wait_exit(HANG), "agent did not stop");
     assert_eq!(agent.exit_code(), Some(0), "{}", agent.log_text());
-    assert!(leader.wait_exit(Duration::from_secs(10)));
+    assert!(leader.wait_exit(HANG));
 
     // The agent noticed and made the robot safe.
     let safe = agent.log_lines("sensor data stale: robot made safe");
@@ -502,7 +504,7 @@ fn a_frozen_agent_is_counted_in_metrics_and_its_robot_sits_down_then_walks_on() 
     .collect();
     let mut run = Proc::spawn("pacc", &bin("pacc"), &args, None, &out).expect("pacc run");
     let sim_log = out.join("logs/sim.log");
-    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    let deadline = std::time::Instant::now() + HANG;
     while !std::fs::read_to_string(&sim_log)
         .unwrap_or_default()
         .contains("running total_ticks")
@@ -520,10 +522,7 @@ fn a_frozen_agent_is_counted_in_metrics_and_its_robot_sits_down_then_walks_on() 
     unsafe { libc::kill(agent as i32, libc::SIGSTOP) };
     std::thread::sleep(Duration::from_millis(1500));
     unsafe { libc::kill(agent as i32, libc::SIGCONT) };
-    assert!(
-        run.wait_exit(Duration::from_secs(60)),
-        "pacc run did not finish"
-    );
+    assert!(run.wait_exit(HANG), "pacc run did not finish");
     assert_eq!(run.exit_code(), Some(0), "{}", run.log_text());
 
     let metrics: Value =

@@ -1,6 +1,11 @@
 //! `pacc run --foxglove PORT` serves the run live on Foxglove's WebSocket: a client speaking
 //! Foxglove's protocol gets the server's info, the channel advertisements (the 3D channels and
 //! the typed telemetry), and, once subscribed, the messages while the run goes.
+//!
+//! Timing: the run is paced (`--paced`: lockstep never faster than the wall clock), so its 8
+//! simulated seconds last at least 8 s and the 20 messages per channel (0.4 simulated seconds)
+//! arrive before it ends on a fast idle machine; on a loaded one the client waits for them as
+//! long as the run goes. The waits are hang guards only.
 
 use foxglove::messages::FrameTransforms;
 use foxglove::Decode;
@@ -12,6 +17,9 @@ use serde_json::{json, Value};
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 use tokio_tungstenite::tungstenite::Message;
+
+/// Only against a hang: no wait here ends on a machine's speed.
+const HANG: Duration = Duration::from_secs(600);
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_foxglove_client_sees_the_run_live() {
@@ -29,6 +37,7 @@ async fn a_foxglove_client_sees_the_run_live() {
         "8",
         "--foxglove",
         &port.to_string(),
+        "--paced",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -42,11 +51,13 @@ async fn a_foxglove_client_sees_the_run_live() {
     let mut subscribed = BTreeMap::<u32, String>::new();
     let mut messages = BTreeMap::<String, usize>::new();
     let mut trunk_seen = false;
-    let deadline = Instant::now() + Duration::from_secs(60);
+    let deadline = Instant::now() + HANG;
     while Instant::now() < deadline {
-        let Ok(Some(Ok(msg))) = tokio::time::timeout(Duration::from_secs(5), ws.next()).await
-        else {
-            break;
+        let msg = match tokio::time::timeout(Duration::from_secs(1), ws.next()).await {
+            Ok(Some(Ok(msg))) => msg,
+            Ok(Some(Err(_)) | None) => break,
+            Err(_) if run.running() => continue,
+            Err(_) => break,
         };
         match msg {
             Message::Text(t) => {
@@ -111,9 +122,6 @@ async fn a_foxglove_client_sees_the_run_live() {
     );
     assert!(trunk_seen, "robot 0's trunk among the live transforms");
     drop(ws);
-    assert!(
-        run.wait_exit(Duration::from_secs(120)),
-        "the run did not end"
-    );
+    assert!(run.wait_exit(HANG), "the run did not end");
     assert_eq!(run.exit_code(), Some(0), "log {}", run.log.display());
 }

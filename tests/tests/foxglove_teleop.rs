@@ -4,6 +4,12 @@
 //! `geometry_msgs/Twist` and publishes `linear.x = 0.3` five times a second for a few seconds,
 //! then stops, as when the operator lets go of the button.
 //!
+//! Timing: `--foxglove-teleop` paces the lockstep run to the wall clock (it never runs faster
+//! than real time; a loaded machine slows it down), the button is held until the run's own
+//! telemetry has shown the command for 2.5 simulated seconds, and the dead-man's 1.5 s of wall
+//! clock are then at most 1.5 simulated seconds: the 16 s run cannot end before the test is
+//! done, on a fast idle machine or a loaded one. Every other wait is a hang guard.
+//!
 //! Proved: the server offers `clientPublish` with JSON; the robot walks on the panel's command
 //! instead of the scenario's script (its telemetry's command is 0.3 m/s, never the script's
 //! 0.2); the leader's dead-man drops the command to zero after the last message, with no stop
@@ -22,12 +28,13 @@ use serde_json::{json, Value};
 use std::time::{Duration, Instant};
 use tokio_tungstenite::tungstenite::Message;
 
-/// How long the client holds the panel's button (wall clock). The lockstep walk ran 1.3–2
-/// times faster than real time on the 2-core test host: 3 s, plus the 1.5 s dead-man, leave
-/// several simulated seconds of the 16 s run to stand in.
-const HOLD: Duration = Duration::from_secs(3);
+/// How long the client holds the panel's button, in simulated time: it publishes until robot
+/// 0's live telemetry has shown the panel's command for this long.
+const HOLD_SIM_S: f64 = 2.5;
 /// The panel's publish rate here (its default is 1 Hz; faster is allowed).
 const EVERY: Duration = Duration::from_millis(200);
+/// Only against a hang: no wait here ends on a machine's speed.
+const HANG: Duration = Duration::from_secs(600);
 
 /// A client message frame: opcode 1, the client channel id (u32, little endian), the payload.
 fn frame(channel: u32, payload: &[u8]) -> Message {
@@ -65,8 +72,9 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
     // The server's info, then robot 0's telemetry channel: the run is stepping.
     let mut server_info = None;
     let mut stepping = false;
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !(stepping && server_info.is_some()) && Instant::now() < deadline {
+    let mut telemetry_channel = None;
+    let deadline = Instant::now() + HANG;
+    while !(stepping && server_info.is_some()) && Instant::now() < deadline && run.running() {
         let Ok(Some(Ok(Message::Text(t)))) =
             tokio::time::timeout(Duration::from_secs(5), ws.next()).await
         else {
@@ -76,11 +84,12 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
         match v["op"].as_str() {
             Some("serverInfo") => server_info = Some(v),
             Some("advertise") => {
-                stepping |= v["channels"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .any(|c| c["topic"] == "/robot/0/telemetry");
+                for c in v["channels"].as_array().unwrap() {
+                    if c["topic"] == "/robot/0/telemetry" {
+                        telemetry_channel = c["id"].as_u64();
+                        stepping = true;
+                    }
+                }
             }
             _ => {}
         }
@@ -99,6 +108,12 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
         run.log_text()
     );
 
+    // Robot 0's telemetry, live: what it is commanded and when, in simulated time.
+    let sub = json!({"op": "subscribe",
+        "subscriptions": [{"id": 1, "channelId": telemetry_channel.unwrap()}]});
+    ws.send(Message::Text(sub.to_string().into()))
+        .await
+        .unwrap();
     let advertise = json!({"op": "advertise", "channels": [
         {"id": 1, "topic": "/cmd_vel", "encoding": "json", "schemaName": "geometry_msgs/Twist"},
         {"id": 2, "topic": "/chatter", "encoding": "json", "schemaName": "std_msgs/String"},
@@ -115,11 +130,32 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
     let start = Instant::now();
     let mut sent = 0;
     let mut last_sent = start;
-    while start.elapsed() < HOLD {
+    // The simulated times of the first and the latest telemetry commanding 0.3 m/s.
+    let mut driven: Option<(f64, f64)> = None;
+    while driven.is_none_or(|(a, b)| b - a < HOLD_SIM_S) {
+        assert!(
+            start.elapsed() < HANG && run.running(),
+            "the panel's command never showed for {HOLD_SIM_S} s: {driven:?}\n{}",
+            run.log_text()
+        );
         ws.send(frame(1, twist.as_bytes())).await.unwrap();
         last_sent = Instant::now();
         sent += 1;
-        tokio::time::sleep(EVERY).await;
+        let next = last_sent + EVERY;
+        while let Some(left) = next.checked_duration_since(Instant::now()) {
+            let Ok(Some(Ok(Message::Binary(b)))) = tokio::time::timeout(left, ws.next()).await
+            else {
+                continue;
+            };
+            if b.first() != Some(&1) {
+                continue;
+            }
+            let t: Value = serde_json::from_slice(&b[13..]).expect("telemetry JSON");
+            if (t["cmd_vel"][0].as_f64().unwrap_or(0.0) - 0.3).abs() < 1e-9 {
+                let now = t["sim_time_s"].as_f64().unwrap();
+                driven = Some(driven.map_or((now, now), |(a, _)| (a, now)));
+            }
+        }
     }
     // Let go: no stop message. The dead-man must stop the robot by itself.
     let timed_out = loop {
@@ -127,18 +163,18 @@ async fn foxglove_teleop_panel_drives_the_leader_with_a_dead_man() {
             break last_sent.elapsed();
         }
         assert!(
-            last_sent.elapsed() < Duration::from_secs(10),
+            last_sent.elapsed() < HANG,
             "no dead-man timeout in the leader's log:\n{}",
             log(&out, "leader")
         );
-        tokio::time::sleep(Duration::from_millis(20)).await;
+        let _ = tokio::time::timeout(Duration::from_millis(20), ws.next()).await;
     };
     // How long it held is the dead-man's unit tests' (leader/src/remote.rs, on injected time);
     // here, on the wall clock, it is only reported.
     println!("{sent} Twists sent; the leader's dead-man fell {timed_out:?} after the last");
     // Keep the connection open (no unadvertise, no close) until the run ends: only the
     // silence stopped the robot.
-    let end = Instant::now() + Duration::from_secs(120);
+    let end = Instant::now() + HANG;
     while run.running() && Instant::now() < end {
         let _ = tokio::time::timeout(Duration::from_millis(200), ws.next()).await;
     }

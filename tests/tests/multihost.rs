@@ -9,8 +9,12 @@
 //! every robot is answered by that robot's own agent (no missed tick; each agent answered all
 //! 15 000 ticks).
 //!
+//! Timing: nothing acts on the wall clock while the run goes; the test waits for the processes
+//! to exit, bounded only against a hang.
+//!
 //! Needs root and `ip netns` (CI runs as root); skipped with a message otherwise.
 
+use pacc_tests::wait::HANG;
 use pacc_tests::{
     bin, field_f64, netns_unavailable, out_dir, workspace, write_zenoh_config, NetLab, Proc,
 };
@@ -94,18 +98,14 @@ fn rr_rigid_flat_runs_to_completion_across_network_namespaces() {
             .expect("agent"),
         );
     }
-    let done = sim.wait_exit(Duration::from_secs(150));
+    let done = sim.wait_exit(HANG);
     assert!(done, "the run did not finish; sim log:\n{}", sim.log_text());
     assert_eq!(sim.exit_code(), Some(0), "sim:\n{}", sim.log_text());
     for a in &mut agents {
-        assert!(
-            a.wait_exit(Duration::from_secs(15)),
-            "{} did not stop",
-            a.name
-        );
+        assert!(a.wait_exit(HANG), "{} did not stop", a.name);
         assert_eq!(a.exit_code(), Some(0), "{}:\n{}", a.name, a.log_text());
     }
-    assert!(leader.wait_exit(Duration::from_secs(10)));
+    assert!(leader.wait_exit(HANG));
     assert_eq!(leader.exit_code(), Some(0), "{}", leader.log_text());
 
     let r: serde_json::Value =

@@ -17,8 +17,15 @@
 //!   lengthened to 30 s): every client reconnects by itself, each robot sits down while its agent
 //!   is unreachable, stands up and walks on, and the run completes.
 //!
+//! Timing: the sim-server is paced (lockstep never faster than the wall clock), so the probe's
+//! 3 s window and the router's kill 4 s into the walk fall inside the 30 s runs on a fast idle
+//! machine; a loaded one only slows the runs. The 3 s in which the sim-server must not start on
+//! the forged token can only make the check weaker on a slow machine, never fail it. Every
+//! other wait is for a log line or an exit, bounded only against a hang.
+//!
 //! Needs root and `ip netns` (CI runs as root); skipped with a message otherwise.
 
+use pacc_tests::wait::HANG;
 use pacc_tests::{bin, netns_unavailable, out_dir, workspace, NetLab, Proc};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -94,8 +101,7 @@ impl Secure {
         let p = Proc::spawn(name, &bin("pacc"), &args, Some(&self.lab.hub), &self.logs())
             .expect("router");
         assert!(
-            p.wait_for_log("pacc router up", Duration::from_secs(20))
-                .is_some(),
+            p.wait_for_log("pacc router up", HANG).is_some(),
             "router:\n{}",
             p.log_text()
         );
@@ -133,9 +139,12 @@ impl Secure {
         ]
     }
 
+    /// The sim-server, paced (lockstep never faster than the wall clock): the tests act on the
+    /// wall clock while it runs.
     fn sim(&self) -> Proc {
         let mut a = self.common();
         a.extend(["--report".into(), path(&self.out.join("sim-report.json"))]);
+        a.push("--paced".into());
         let a: Vec<&str> = a.iter().map(String::as_str).collect();
         self.client("sim", "pacc-sim", "sim", &self.lab.hub, "127.0.0.1", &a)
     }
@@ -183,23 +192,16 @@ fn path(p: &Path) -> String {
 /// Waits for the sim-server, then the agents and the leader, to finish cleanly.
 fn finish(sim: &mut Proc, agents: &mut [Proc], leader: &mut Proc) {
     assert!(
-        sim.wait_exit(Duration::from_secs(240)),
+        sim.wait_exit(HANG),
         "the run did not finish; sim:\n{}",
         sim.log_text()
     );
     assert_eq!(sim.exit_code(), Some(0), "sim:\n{}", sim.log_text());
     for a in agents.iter_mut() {
-        assert!(
-            a.wait_exit(Duration::from_secs(15)),
-            "{} did not stop",
-            a.name
-        );
+        assert!(a.wait_exit(HANG), "{} did not stop", a.name);
         assert_eq!(a.exit_code(), Some(0), "{}:\n{}", a.name, a.log_text());
     }
-    assert!(
-        leader.wait_exit(Duration::from_secs(15)),
-        "leader did not stop"
-    );
+    assert!(leader.wait_exit(HANG), "leader did not stop");
     assert_eq!(leader.exit_code(), Some(0), "{}", leader.log_text());
 }
 
@@ -255,9 +257,7 @@ fn rr_rigid_flat_completes_under_the_router_acl_and_mtls_and_a_rogue_with_robot_
         )
     };
     assert!(
-        rogue
-            .wait_for_log("forged token declared", Duration::from_secs(20))
-            .is_some(),
+        rogue.wait_for_log("forged token declared", HANG).is_some(),
         "rogue:\n{}",
         rogue.log_text()
     );
@@ -275,7 +275,7 @@ fn rr_rigid_flat_completes_under_the_router_acl_and_mtls_and_a_rogue_with_robot_
     );
     let agent0 = s.agent(0);
     assert!(
-        rogue.wait_exit(Duration::from_secs(90)),
+        rogue.wait_exit(HANG),
         "rogue did not finish:\n{}",
         rogue.log_text()
     );
@@ -333,7 +333,7 @@ fn rr_rigid_flat_completes_under_the_router_acl_and_mtls_and_a_rogue_with_robot_
 
     // The refusals in the router's log, by identity, action and key.
     router.terminate();
-    assert!(router.wait_exit(Duration::from_secs(10)));
+    assert!(router.wait_exit(HANG));
     let refused = router.log_lines("access control refused");
     let has = |action: &str, key: &str| {
         refused
@@ -397,8 +397,7 @@ fn a_router_killed_and_restarted_mid_run_is_rejoined_and_the_run_completes() {
     let mut leader = s.leader();
     let mut agents = vec![s.agent(0), s.agent(1)];
     assert!(
-        sim.wait_for_log("running total_ticks", Duration::from_secs(60))
-            .is_some(),
+        sim.wait_for_log("running total_ticks", HANG).is_some(),
         "{}",
         sim.log_text()
     );

@@ -3,7 +3,14 @@
 //! episode on their own, and what it recorded is readable up to its last second. Stopped with
 //! Ctrl-C (SIGINT), it closes every file: the MCAP with its index and summary, the CSVs to the
 //! run's last row, metrics.json saying why the run stopped.
+//!
+//! Timing: the signals go out once the run's own files have reached a simulated time (its CSV
+//! rows, written once a simulated second), not after a wall-clock sleep: a loaded machine
+//! reaches it later, a fast one sooner, and the 300 s run is never over by then. The children's
+//! 2 s to stop after the launcher's death is the product's promise (PR_SET_PDEATHSIG), measured
+//! on the wall clock; every other bound is a hang guard.
 
+use pacc_tests::wait::{until_sim_time, HANG};
 use pacc_tests::{bin, children, out_dir, pid_running, workspace, Proc};
 use std::time::{Duration, Instant};
 
@@ -26,7 +33,7 @@ fn start_a_long_stand(out: &std::path::Path) -> (Proc, Vec<u32>) {
     .collect();
     let run = Proc::spawn("pacc", &bin("pacc"), &args, None, out).expect("pacc run");
     // The sim-server, the agents and the leader: all up and the episode running.
-    let deadline = Instant::now() + Duration::from_secs(60);
+    let deadline = Instant::now() + HANG;
     loop {
         let kids = children(run.pid());
         let running_log = std::fs::read_to_string(out.join("logs/sim.log")).unwrap_or_default();
@@ -69,15 +76,12 @@ fn csv_end_s(path: &std::path::Path) -> f64 {
 fn a_launcher_stopped_with_sigint_closes_every_file() {
     let out = out_dir("sigint");
     let (mut run, kids) = start_a_long_stand(&out);
-    std::thread::sleep(Duration::from_secs(6));
+    until_sim_time(&mut run, &out, 6.0);
     // SAFETY: kill(2) on the launcher this test started.
     unsafe {
         libc::kill(run.pid() as i32, libc::SIGINT);
     }
-    assert!(
-        run.wait_exit(Duration::from_secs(20)),
-        "pacc run did not stop"
-    );
+    assert!(run.wait_exit(HANG), "pacc run did not stop");
     assert_eq!(run.exit_code(), Some(1), "{}", run.log_text());
     assert!(
         kids.iter().all(|p| !pid_running(*p)),
@@ -116,7 +120,7 @@ fn a_launcher_killed_with_sigkill_leaves_no_process_running_and_its_files_readab
     let out = out_dir("orphans");
     let (mut run, kids) = start_a_long_stand(&out);
     // Long enough that unflushed files would miss seconds (an MCAP chunk holds several).
-    std::thread::sleep(Duration::from_secs(8));
+    until_sim_time(&mut run, &out, 8.0);
     assert!(
         kids.iter().all(|p| pid_running(*p)),
         "every child runs before the kill"

@@ -1,7 +1,13 @@
 //! Key-press teleop, as an operator's terminal drives it (issue 7/7): `pacc-leader --teleop` with
 //! a pseudo-terminal for its standard input. Keys act on press, without Enter and without echo;
 //! after Ctrl-C (SIGINT) the leader exits 0 and the terminal's line mode and echo are back.
+//!
+//! Timing: no run goes on (the leader alone, with no sim-server); every wait is for a line in
+//! the leader's log, bounded only against a hang. That the gamepad's stick does nothing while
+//! the dead-man is up is shown by order, not by a pause: the leader reads the device's events
+//! in order, so a command from the stick would be logged before the one the button gives.
 
+use pacc_tests::wait::HANG;
 use pacc_tests::{bin, out_dir, workspace};
 use std::io::Write;
 use std::os::fd::{FromRawFd, OwnedFd};
@@ -17,9 +23,9 @@ fn lflag(fd: i32) -> libc::tcflag_t {
     }
 }
 
-/// Waits up to 20 s for `needle` in the log at `log`.
+/// Waits for `needle` in the log at `log`.
 fn wait_for(log: &std::path::Path, needle: &str) {
-    let end = std::time::Instant::now() + Duration::from_secs(20);
+    let end = std::time::Instant::now() + HANG;
     loop {
         let text = std::fs::read_to_string(log).unwrap_or_default();
         if text.contains(needle) {
@@ -57,11 +63,11 @@ fn start_leader(
     (child, log)
 }
 
-/// SIGINT (Ctrl-C) to `child`, then its exit status (within 10 s).
+/// SIGINT (Ctrl-C) to `child`, then its exit status.
 fn interrupt(child: &mut std::process::Child) -> std::process::ExitStatus {
     // SAFETY: kill(2) on a child this test started.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-    let end = std::time::Instant::now() + Duration::from_secs(10);
+    let end = std::time::Instant::now() + HANG;
     loop {
         if let Some(s) = child.try_wait().unwrap() {
             return s;
@@ -161,10 +167,15 @@ fn a_gamepad_drives_the_leader_only_while_its_dead_man_button_is_held() {
     wait_for("leader up");
     send(JS_EVENT_AXIS, AXIS_FORWARD, -32767);
     send(JS_EVENT_AXIS, AXIS_TURN, 32767);
-    std::thread::sleep(Duration::from_millis(200));
-    assert!(!text().contains("teleop (gamepad)"), "{}", text());
     send(JS_EVENT_BUTTON, BUTTON_DEADMAN, 1);
     wait_for("cmd=[0.5, 0.0, -0.6]");
+    // The stick's events came first: had they commanded anything, it would be logged first.
+    let first = text()
+        .lines()
+        .find(|l| l.contains("teleop (gamepad)"))
+        .map(str::to_string)
+        .unwrap_or_default();
+    assert!(first.contains("cmd=[0.5, 0.0, -0.6]"), "{}", text());
     send(JS_EVENT_BUTTON, BUTTON_DEADMAN, 0);
     wait_for("cmd=[0.0, 0.0, 0.0]");
     drop(pad);

@@ -69,6 +69,10 @@ pub struct RunArgs {
     /// and the leader follows them, each for 1.5 s (dead-man). Needs --foxglove.
     #[arg(long, requires = "foxglove", conflicts_with_all = ["teleop", "gamepad"])]
     pub foxglove_teleop: bool,
+    /// A lockstep run at most at real speed (to watch it live). Driving the leader (`--teleop`,
+    /// `--gamepad`, `--foxglove-teleop`) paces the run too.
+    #[arg(long)]
+    pub paced: bool,
     /// No progress bar (runs side by side in `pacc sweep --jobs`).
     #[arg(skip)]
     pub quiet: bool,
@@ -175,6 +179,7 @@ pub fn run(args: &RunArgs, shutdown: &Shutdown) -> Result<Metrics> {
         teleop: args.teleop,
         gamepad: args.gamepad.as_deref(),
         remote: args.foxglove_teleop,
+        paced: args.paced || args.teleop || args.gamepad.is_some() || args.foxglove_teleop,
     }
     .children(&bins);
     let mut procs = child::spawn_all(&specs, &args.out)?;

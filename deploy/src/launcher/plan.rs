@@ -83,6 +83,8 @@ pub struct ChildPlan<'a> {
     /// Whether a remote operator drives the leader (`pacc-leader --remote`: Foxglove's Teleop
     /// panel through the launcher's bridge).
     pub remote: bool,
+    /// Whether the sim-server paces a lockstep run to the wall clock (`pacc-sim --paced`).
+    pub paced: bool,
 }
 
 impl ChildPlan<'_> {
@@ -96,6 +98,9 @@ impl ChildPlan<'_> {
         ];
         if let Some(d) = self.duration_s {
             sim_extra.extend(["--duration-s".to_string(), d.to_string()]);
+        }
+        if self.paced {
+            sim_extra.push("--paced".to_string());
         }
         let mut out = vec![self.child("sim", &bins.sim, &sim_extra, false)];
         for id in &self.robots {
@@ -214,6 +219,7 @@ mod tests {
             teleop,
             gamepad: None,
             remote: false,
+            paced: false,
         }
     }
 
@@ -270,6 +276,22 @@ mod tests {
         assert!(kids[..kids.len() - 1]
             .iter()
             .all(|c| flag(&c.args, "--gamepad").is_none()));
+    }
+
+    #[test]
+    fn a_paced_run_paces_the_sim_server_only() {
+        let net = ZenohArgs::default();
+        let mut p = plan(&net, false, None);
+        assert!(p
+            .children(&bins())
+            .iter()
+            .all(|c| !c.args.contains(&"--paced".into())));
+        p.paced = true;
+        let kids = p.children(&bins());
+        assert!(kids[0].args.contains(&"--paced".into()), "{:?}", kids[0]);
+        assert!(kids[1..]
+            .iter()
+            .all(|c| !c.args.contains(&"--paced".into())));
     }
 
     #[test]

@@ -14,11 +14,12 @@ impl<B: Bus, W: SimWorld> Loop<'_, B, W> {
         let timeout = Duration::from_secs_f64(self.scenario.lockstep_timeout_s);
         let period = Duration::from_secs_f64(self.scenario.control_dt_s);
         let tick_start = self.bus.now();
-        // While a robot's agent is gone, its robot lies damped and nothing answers for it: the
-        // run goes on at real time (not at the physics' speed), as the robot's world would, so
-        // a restarted agent finds the episode still running.
-        let not_before = if self.intake.slots.iter().any(|s| !s.live) {
-            self.next_wall += period;
+        // Paced, or while a robot's agent is gone (its robot lies damped and nothing answers for
+        // it, and a restarted agent must find the episode still running), a tick starts no
+        // sooner than a period after the one before: the run goes at most at real time. A tick
+        // that started late does not let the next ones catch up.
+        let not_before = if self.paced || self.intake.slots.iter().any(|s| !s.live) {
+            self.next_wall = (self.next_wall + period).max(tick_start);
             Some(self.next_wall)
         } else {
             self.next_wall = tick_start;

@@ -46,6 +46,9 @@ pub struct SimOptions {
     pub snapshots: usize,
     /// Record the state this many times a simulated second, for a video (None: not).
     pub frames_per_s: Option<f64>,
+    /// Lockstep never faster than the wall clock: n ticks last at least n − 1 control periods
+    /// (an operator or a live viewer at real speed); a slow machine slows the run down.
+    pub paced: bool,
 }
 
 /// What a run returns besides its report.
@@ -101,6 +104,7 @@ pub fn run<B: Bus, W: SimWorld>(
         scene: (None, 0.0),
         snapshot_ticks: snapshot_ticks(scenario.total_ticks(), options.snapshots),
         snapshots,
+        paced: options.paced,
         frames: (options.frames_per_s.map(|f| 1.0 / f), 0.0, frames),
         next_wall: now,
         max_wait: Duration::ZERO,
@@ -161,6 +165,8 @@ struct Loop<'a, B, W> {
     scene: (Option<SceneModel>, f64),
     snapshot_ticks: Vec<u64>,
     snapshots: SnapshotFile,
+    /// Lockstep at most at real speed ([`SimOptions::paced`]).
+    paced: bool,
     /// The video's states: the period (None: none recorded), when the next is due, the states.
     frames: (Option<f64>, f64, SnapshotFile),
     /// When the next tick may start: real time, and lockstep while an agent is gone.

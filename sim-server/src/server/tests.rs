@@ -150,7 +150,9 @@ struct FakeBus {
     shutdown_at: Option<(u64, Shutdown)>,
     frames: Vec<(usize, u64)>,
     goodbyes: Vec<(usize, String)>,
+    /// The clocks published, each with the virtual time it went out.
     clocks: Vec<Clock>,
+    clock_times: Vec<Duration>,
     truths: usize,
     /// Ticks of the body poses published, and how many scene models.
     poses: Vec<u64>,
@@ -179,6 +181,7 @@ impl FakeBus {
             frames: Vec::new(),
             goodbyes: Vec::new(),
             clocks: Vec::new(),
+            clock_times: Vec::new(),
             truths: 0,
             poses: Vec::new(),
             scene_models: 0,
@@ -224,6 +227,7 @@ impl Bus for FakeBus {
             }
         }
         self.clocks.push(*clock);
+        self.clock_times.push(self.t);
         Ok(())
     }
     fn publish_sensors(&mut self, idx: usize, msg: &SimToAgent) -> Result<()> {
@@ -287,7 +291,7 @@ fn keys() -> Keys {
 
 fn run_with(bus: &mut FakeBus, scenario: &Scenario, shutdown: &Shutdown) -> (FakeWorld, RunOutput) {
     let world = FakeWorld::new(scenario.robots.len() as u16);
-    run_on(world, bus, scenario, shutdown)
+    run_on(world, bus, scenario, shutdown, false)
 }
 
 /// Runs `scenario` on `world` behind `bus`, waiting for the leader.
@@ -296,11 +300,13 @@ fn run_on(
     bus: &mut FakeBus,
     scenario: &Scenario,
     shutdown: &Shutdown,
+    paced: bool,
 ) -> (FakeWorld, RunOutput) {
     let options = SimOptions {
         wait_for_leader: true,
         snapshots: 0,
         frames_per_s: None,
+        paced,
     };
     let out = run(bus, &mut world, &keys(), scenario, &options, shutdown).unwrap();
     (world, out)
@@ -333,6 +339,46 @@ fn lockstep_steps_a_tick_only_once_every_live_agent_answered_it() {
     assert!(
         bus.t >= Duration::from_millis(20 * 30),
         "waited for the slow agent"
+    );
+}
+
+#[test]
+fn paced_lockstep_never_runs_faster_than_the_wall_clock_and_does_not_catch_up() {
+    // Agents answer within 10 µs, but robot 1 takes 9 ms over tick 5.
+    let agents = || -> Agents {
+        Box::new(|idx, tick| {
+            let us = if idx == 1 && tick == 5 { 9000 } else { 10 };
+            vec![(Duration::from_micros(us), Msg::Command(cmd(idx, tick)))]
+        })
+    };
+    let starts = |paced: bool| -> Vec<Duration> {
+        let mut bus = FakeBus::new(2, agents());
+        let s = scenario("");
+        let (world, _) = run_on(FakeWorld::new(2), &mut bus, &s, &Shutdown::manual(), paced);
+        assert_eq!(world.applied.len(), 20);
+        (bus.clocks.iter().zip(&bus.clock_times))
+            .filter(|(c, _)| c.state == RunState::Running)
+            .map(|(_, t)| *t)
+            .collect()
+    };
+    let period = Duration::from_millis(2);
+    let free = starts(false);
+    assert!(free[1] - free[0] < period, "unpaced: {free:?}");
+    // Paced: n ticks last at least n − 1 periods, over every stretch of the run; after the slow
+    // tick the ticks are a period apart again (no burst to catch up).
+    let paced = starts(true);
+    assert_eq!(paced.len(), 20);
+    for j in 0..paced.len() {
+        for k in j + 1..paced.len() {
+            assert!(
+                paced[k] - paced[j] >= period * (k - j - 1) as u32,
+                "ticks {j}..{k}: {paced:?}"
+            );
+        }
+    }
+    assert!(
+        paced[8..].windows(2).all(|w| w[1] - w[0] >= period),
+        "{paced:?}"
     );
 }
 
@@ -553,7 +599,7 @@ fn lockstep_waits_for_the_human_leaders_window_and_moves_the_human_by_it() {
     let mut bus = FakeBus::new(2, agents);
     let mut world = FakeWorld::new(2);
     world.human = true;
-    let (world, out) = run_on(world, &mut bus, &scenario(""), &Shutdown::manual());
+    let (world, out) = run_on(world, &mut bus, &scenario(""), &Shutdown::manual(), false);
     assert_eq!(world.human_moves.len(), 20);
     assert_eq!(world.human_moves[9], [0.1, 0.0, 0.0]);
     assert_eq!(

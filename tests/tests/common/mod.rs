@@ -9,14 +9,14 @@ pub type Ws =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 /// Connects to the Foxglove server of `run` on loopback `port` with Foxglove's subprotocol,
-/// retrying for 30 s while the run starts; panics with the run's log if it never answers.
+/// retrying while the run starts; panics with the run's log if it never answers.
 pub async fn connect(port: u16, run: &mut Proc) -> Ws {
     let url = format!("ws://127.0.0.1:{port}");
     let mut request = url.clone().into_client_request().unwrap();
     request
         .headers_mut()
         .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
-    let deadline = Instant::now() + Duration::from_secs(30);
+    let deadline = Instant::now() + pacc_tests::wait::HANG;
     loop {
         match tokio_tungstenite::connect_async(request.clone()).await {
             Ok((ws, _)) => return ws,
